@@ -16,6 +16,8 @@
  *
  * Named reals (PARAM_REAL_MAP) hold up to PARAM_MAP_MAX entries named by the user: "key.NAME = v"
  * (sigma.p_bar = 0.05) sets entry NAME; what a NAME may be is for the section's own checks.
+ * Named texts (PARAM_TEXT_MAP) are the same with a text value of up to PARAM_MAP_TEXT_MAX - 1
+ * characters ("bounds.friction.c1 = 10 60"): the section's own code parses it.
  *
  * Families of sections: a section with family_max > 0 is read as [name.INSTANCE] for up to
  * family_max instances named by the user ([measurement.motored], [measurement.full_load]); its
@@ -40,8 +42,10 @@
 #define PARAM_STR_MAX 4096
 /* Size of an instance name of a family or an entry name of a map (with its terminator). */
 #define PARAM_NAME_MAX 64
-/* Entries of a PARAM_REAL_MAP. */
+/* Entries of a PARAM_REAL_MAP or PARAM_TEXT_MAP. */
 #define PARAM_MAP_MAX 32
+/* Size of an entry's text in a PARAM_TEXT_MAP (with its terminator). */
+#define PARAM_MAP_TEXT_MAX 256
 /* Longest section name, family instances included: what the INI reader keeps of a
  * "[section]" line (inih's MAX_SECTION is 50 with the terminator). */
 #define PARAM_SECTION_NAME_MAX 49
@@ -56,7 +60,8 @@ typedef enum param_type {
                        the file that set it (the working directory for --set) */
     PARAM_REAL_CYL, /* double[TD_MAX_CYL] (SI), per cylinder */
     PARAM_INT_LIST, /* param_int_list: "1-5-3-6-2-4" or "1,5,3,6,2,4" */
-    PARAM_REAL_MAP  /* param_real_map (SI): "key.NAME = v" for entries named by the user */
+    PARAM_REAL_MAP, /* param_real_map (SI): "key.NAME = v" for entries named by the user */
+    PARAM_TEXT_MAP  /* param_text_map: "key.NAME = text" for entries named by the user */
 } param_type;
 
 /* flags */
@@ -79,6 +84,13 @@ typedef struct param_real_map {
     char name[PARAM_MAP_MAX][PARAM_NAME_MAX];
     double v[PARAM_MAP_MAX];
 } param_real_map;
+
+/* Named texts: entry i is name[i] = text[i], i < n, in order of first appearance. */
+typedef struct param_text_map {
+    int n;
+    char name[PARAM_MAP_MAX][PARAM_NAME_MAX];
+    char text[PARAM_MAP_MAX][PARAM_MAP_TEXT_MAX];
+} param_text_map;
 
 typedef struct param_desc {
     const char *key;     /* INI key within the section, unit in the name */
@@ -151,8 +163,8 @@ td_status param_fail(const param_check *chk, const char *section, const char *ke
                      ...) __attribute__((format(printf, 4, 5)));
 
 /* Find section.key in the bindings.  "key_cylN" finds a PARAM_REAL_CYL key with *cyl = N-1;
- * otherwise *cyl = -1; "map.ENTRY" finds a PARAM_REAL_MAP key named map.  Returns NULL (and *b
- * unchanged) if there is no such parameter.  A family is found by its bare name (its binding
+ * otherwise *cyl = -1; "map.ENTRY" finds a PARAM_REAL_MAP or PARAM_TEXT_MAP key named map.
+ * Returns NULL (and *b unchanged) if there is no such parameter.  A family is found by its bare name (its binding
  * points at element 0: see param_family_element and param_resolve). */
 const param_desc *param_find(const param_binding *bind, size_t nbind, const char *section,
                              const char *key, const param_binding **b, int *cyl);
@@ -190,7 +202,8 @@ const param_desc *param_resolve(const void *block, const param_binding *bind, si
 /* Parse text for entry of a PARAM_REAL_MAP like a PARAM_REAL (strict decimal, range, scale)
  * and store it, adding the entry if new (at most PARAM_MAP_MAX; an entry name must be 1 to
  * PARAM_NAME_MAX - 1 bytes without control characters).  *index (may be NULL) receives its
- * index. */
+ * index.  For a PARAM_TEXT_MAP the trimmed text is stored as it is (at most
+ * PARAM_MAP_TEXT_MAX - 1 characters, no control characters but tabs). */
 td_status param_set_entry_text(void *block, const param_binding *b, const param_desc *d,
                                const char *entry, const char *text, int *index, td_error *err);
 
@@ -201,6 +214,10 @@ td_status param_set_entry_user(void *block, const param_binding *b, const param_
 
 /* Index of entry in a map, or -1. */
 int param_map_index(const param_real_map *m, const char *entry);
+int param_text_map_index(const param_text_map *m, const char *entry);
+
+/* 1 for the map types (PARAM_REAL_MAP, PARAM_TEXT_MAP): keys "key.ENTRY". */
+int param_is_map(param_type t);
 
 /* Store every default in the block (required keys are left zero/empty; every element of a
  * family gets the defaults and no name). */

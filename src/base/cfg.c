@@ -57,7 +57,7 @@ typedef struct cfg_rec {
     const param_desc *d;
     int cyl;       /* -1: "key" (every cylinder of a PARAM_REAL_CYL), else key_cyl(cyl+1) */
     int slot;      /* the element of a family of sections, else 0 */
-    char entry[PARAM_NAME_MAX]; /* the entry of a PARAM_REAL_MAP ("" for other types) */
+    char entry[PARAM_NAME_MAX]; /* the entry of a map ("" for other types) */
     size_t file;   /* index into cfg.files */
     int line;      /* 0 for --set and other labels */
     int instance;  /* which reading of a file or which --set (duplicate detection) */
@@ -749,7 +749,7 @@ static int on_pair(void *user, const char *section, const char *name, const char
         return file_fail(fp, TD_ERR_INPUT, "%s.%s: unknown key%s", section,
                          text_escape(quoted, sizeof quoted, name), hint);
     }
-    const char *entry = d->type == PARAM_REAL_MAP ? strchr(name, '.') : NULL;
+    const char *entry = param_is_map(d->type) ? strchr(name, '.') : NULL;
     entry = entry ? entry + 1 : "";
     for (size_t i = 0; i < c->nrecs; i++) {
         const cfg_rec *r = &c->recs[i];
@@ -759,7 +759,7 @@ static int on_pair(void *user, const char *section, const char *name, const char
                              text_escape(quoted, sizeof quoted, name), r->line);
     }
     td_error e;
-    td_status st = d->type == PARAM_REAL_MAP && *entry
+    td_status st = param_is_map(d->type) && *entry
                        ? param_set_entry_text(ld->block, &eb, d, entry, value, NULL, &e)
                        : param_set_text(ld->block, &eb, d, cyl, value, fp->dir, &e);
     if (st != TD_OK)
@@ -989,9 +989,9 @@ td_status cfg_apply_set(cfg *c, void *block, const char *assignment, const char 
                        text_escape(quoted, sizeof quoted, name), hint);
     }
     td_error e;
-    const char *entry = d->type == PARAM_REAL_MAP ? strchr(key, '.') : NULL;
+    const char *entry = param_is_map(d->type) ? strchr(key, '.') : NULL;
     entry = entry ? entry + 1 : "";
-    td_status st = d->type == PARAM_REAL_MAP && *entry
+    td_status st = param_is_map(d->type) && *entry
                        ? param_set_entry_text(block, &eb, d, entry, eq + 1, NULL, &e)
                        : param_set_text(block, &eb, d, cyl, eq + 1, NULL, &e);
     if (st != TD_OK)
@@ -1059,7 +1059,7 @@ static const cfg_rec *latest(const cfg *c, const char *section, const char *key,
         return NULL;
     if (kc >= 0)
         cyl = kc;
-    const char *entry = d->type == PARAM_REAL_MAP ? strchr(key, '.') : NULL;
+    const char *entry = param_is_map(d->type) ? strchr(key, '.') : NULL;
     for (size_t i = c->nrecs; i-- > 0;) {
         const cfg_rec *r = &c->recs[i];
         if (r->d == d && r->slot == slot && (cyl < 0 || r->cyl < 0 || r->cyl == cyl) &&

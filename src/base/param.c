@@ -50,6 +50,11 @@ static int has_range(param_type t)
     return t == PARAM_REAL || t == PARAM_REAL_CYL || t == PARAM_INT || t == PARAM_REAL_MAP;
 }
 
+int param_is_map(param_type t)
+{
+    return t == PARAM_REAL_MAP || t == PARAM_TEXT_MAP;
+}
+
 /* Number of choices in an enum's "a|b|c" list. */
 static int enum_count(const param_desc *d)
 {
@@ -267,7 +272,8 @@ static void store_user(void *block, const param_binding *b, const param_desc *d,
     case PARAM_STRING:
     case PARAM_PATH:
     case PARAM_INT_LIST:
-    case PARAM_REAL_MAP: break;
+    case PARAM_REAL_MAP:
+    case PARAM_TEXT_MAP: break;
     }
 }
 
@@ -324,7 +330,7 @@ static const param_desc *find_in_section(const param_section *s, const char *key
         return NULL;
     const size_t len = (size_t)(dot - key);
     for (size_t i = 0; i < s->n; i++)
-        if (s->params[i].type == PARAM_REAL_MAP && strlen(s->params[i].key) == len &&
+        if (param_is_map(s->params[i].type) && strlen(s->params[i].key) == len &&
             strncmp(s->params[i].key, key, len) == 0)
             return &s->params[i];
     return NULL;
@@ -426,6 +432,7 @@ static void section_defaults(void *block, const param_binding *b)
                 break;
             }
             case PARAM_REAL_MAP: memset(f, 0, sizeof(param_real_map)); break;
+            case PARAM_TEXT_MAP: memset(f, 0, sizeof(param_text_map)); break;
             }
         }
     }
@@ -523,6 +530,7 @@ td_status param_set_text(void *block, const param_binding *b, const param_desc *
         return TD_OK;
     }
     case PARAM_REAL_MAP:
+    case PARAM_TEXT_MAP:
         return td_fail(err, TD_ERR_INPUT, "names its entries: %s.NAME = value", d->key);
     default: return td_fail(err, TD_ERR_INPUT, "has an unknown parameter type %d", (int)d->type);
     }
@@ -552,7 +560,8 @@ td_status param_get_user(const void *block, const param_binding *b, const param_
     case PARAM_STRING:
     case PARAM_PATH:
     case PARAM_INT_LIST:
-    case PARAM_REAL_MAP: break;
+    case PARAM_REAL_MAP:
+    case PARAM_TEXT_MAP: break;
     }
     return td_fail(err, TD_ERR_INPUT, "is not numeric");
 }
@@ -597,6 +606,19 @@ static void fmt_map(const param_desc *d, const param_real_map *m, char *buf, siz
     }
 }
 
+/* Format a text map as "a=x y, b=z". */
+static void fmt_text_map(const param_text_map *m, char *buf, size_t n)
+{
+    size_t used = 0;
+    buf[0] = '\0';
+    for (int i = 0; i < m->n && i < PARAM_MAP_MAX && used < n; i++) {
+        int w = snprintf(buf + used, n - used, "%s%s=%s", i ? ", " : "", m->name[i], m->text[i]);
+        if (w < 0)
+            break;
+        used += (size_t)w;
+    }
+}
+
 /* The current value as text in user units (reads back with param_set_text). */
 void param_format(const void *block, const param_binding *b, const param_desc *d, int cyl,
                   char *buf, size_t n)
@@ -626,6 +648,7 @@ void param_format(const void *block, const param_binding *b, const param_desc *d
     case PARAM_PATH: snprintf(buf, n, "%s", (const char *)f); break;
     case PARAM_INT_LIST: fmt_int_list(f, buf, n); break;
     case PARAM_REAL_MAP: fmt_map(d, f, buf, n); break;
+    case PARAM_TEXT_MAP: fmt_text_map(f, buf, n); break;
     }
 }
 
@@ -655,7 +678,8 @@ static void fmt_default(const param_desc *d, char *buf, size_t n)
     case PARAM_INT_LIST:
         snprintf(buf, n, "%s", d->def_str && *d->def_str ? d->def_str : "\"\"");
         break;
-    case PARAM_REAL_MAP: snprintf(buf, n, "none"); break;
+    case PARAM_REAL_MAP:
+    case PARAM_TEXT_MAP: snprintf(buf, n, "none"); break;
     }
 }
 
@@ -683,14 +707,15 @@ static void fmt_range(const param_desc *d, char *buf, size_t n)
     case PARAM_ENUM: snprintf(buf, n, "%s", d->choices ? d->choices : ""); break;
     case PARAM_INT_LIST: snprintf(buf, n, "1..%d items", TD_MAX_CYL); break;
     case PARAM_STRING:
-    case PARAM_PATH: snprintf(buf, n, "-"); break;
+    case PARAM_PATH:
+    case PARAM_TEXT_MAP: snprintf(buf, n, "-"); break;
     }
 }
 
 /* The key as a user writes it: "key", or "key.NAME" for a map. */
 static const char *shown_key(const param_desc *d, char *buf, size_t n)
 {
-    if (d->type != PARAM_REAL_MAP)
+    if (!param_is_map(d->type))
         return d->key;
     snprintf(buf, n, "%s.NAME", d->key);
     return buf;
@@ -872,7 +897,7 @@ const param_desc *param_resolve(const void *block, const param_binding *bind, si
     d = param_find(b, 1, section, key, NULL, &c);
     if (!d)
         return NULL;
-    if (d->type == PARAM_REAL_MAP) {
+    if (param_is_map(d->type)) {
         const char *e = strchr(key, '.');
         if (!e || !e[1] || strlen(e + 1) >= PARAM_NAME_MAX)
             return NULL;
@@ -894,8 +919,17 @@ int param_map_index(const param_real_map *m, const char *entry)
     return -1;
 }
 
-/* Check an entry name and find or add its slot in the map; returns the index or -1 (err). */
-static int map_slot(param_real_map *m, const char *entry, td_error *err)
+int param_text_map_index(const param_text_map *m, const char *entry)
+{
+    for (int i = 0; i < m->n && i < PARAM_MAP_MAX; i++)
+        if (strcmp(m->name[i], entry) == 0)
+            return i;
+    return -1;
+}
+
+/* Check an entry name and find or add its slot among a map's n names; returns the index (a new
+ * one is counted in *n) or -1 (err). */
+static int map_slot(char (*names)[PARAM_NAME_MAX], int *count, const char *entry, td_error *err)
 {
     const size_t len = entry ? strlen(entry) : 0;
     char q[128];
@@ -910,16 +944,15 @@ static int map_slot(param_real_map *m, const char *entry, td_error *err)
                     "characters, got '%s'", text_escape(q, sizeof q, entry));
             return -1;
         }
-    int i = param_map_index(m, entry);
-    if (i >= 0)
-        return i;
-    if (m->n >= PARAM_MAP_MAX) {
+    for (int i = 0; i < *count && i < PARAM_MAP_MAX; i++)
+        if (strcmp(names[i], entry) == 0)
+            return i;
+    if (*count >= PARAM_MAP_MAX) {
         td_fail(err, TD_ERR_INPUT, "has more than %d entries", PARAM_MAP_MAX);
         return -1;
     }
-    i = m->n++;
-    memcpy(m->name[i], entry, len + 1);
-    m->v[i] = 0;
+    const int i = (*count)++;
+    memcpy(names[i], entry, len + 1);
     return i;
 }
 
@@ -936,16 +969,47 @@ td_status param_set_entry_user(void *block, const param_binding *b, const param_
     if (st)
         return st;
     param_real_map *m = field(block, b, d);
-    const int i = map_slot(m, entry, err);
+    const int i = map_slot(m->name, &m->n, entry, err);
     if (i < 0)
         return TD_ERR_INPUT;
     m->v[i] = value * scale_of(d);
     return TD_OK;
 }
 
+/* param_set_entry_text for a PARAM_TEXT_MAP: the trimmed text as it is. */
+static td_status set_entry_text_map(void *block, const param_binding *b, const param_desc *d,
+                                    const char *entry, const char *text, int *index,
+                                    td_error *err)
+{
+    while (isspace((unsigned char)*text))
+        text++;
+    size_t len = strlen(text);
+    while (len > 0 && isspace((unsigned char)text[len - 1]))
+        len--;
+    char q[128];
+    if (len >= PARAM_MAP_TEXT_MAX)
+        return td_fail(err, TD_ERR_INPUT, "is too long (%zu characters, at most %d)", len,
+                       PARAM_MAP_TEXT_MAX - 1);
+    for (size_t i = 0; i < len; i++)
+        if (((unsigned char)text[i] < 0x20 && text[i] != '\t') || text[i] == 0x7f)
+            return td_fail(err, TD_ERR_INPUT, "must not contain control characters, got '%s'",
+                           text_escape(q, sizeof q, text));
+    param_text_map *m = field(block, b, d);
+    const int i = map_slot(m->name, &m->n, entry, err);
+    if (i < 0)
+        return TD_ERR_INPUT;
+    memcpy(m->text[i], text, len);
+    m->text[i][len] = '\0';
+    if (index)
+        *index = i;
+    return TD_OK;
+}
+
 td_status param_set_entry_text(void *block, const param_binding *b, const param_desc *d,
                                const char *entry, const char *text, int *index, td_error *err)
 {
+    if (d->type == PARAM_TEXT_MAP)
+        return set_entry_text_map(block, b, d, entry, text, index, err);
     if (d->type != PARAM_REAL_MAP)
         return td_fail(err, TD_ERR_INPUT, "is not a map of named values");
     while (isspace((unsigned char)*text))
