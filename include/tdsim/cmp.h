@@ -27,7 +27,37 @@
  * smoothing_deg, the windows, sigma.COLUMN, weight, ...), so that a calibration can fit both.
  * Keys that decide how a file is read (file, kind, angle_column, cycles, ...) are fixed when the
  * comparison is created.
- * Invariant: a cmp is immutable after cmp_create; cmp_evaluate may run on several threads.
+ * Evaluations in a row (a calibration) may keep what they ran in a memo (cmp_memo, one per
+ * thread of evaluations):
+ *   - warm starts: every run starts its steady-state search from the state its job found in
+ *     the memo's kept evaluation (not from whichever job ran before it on the same thread, as
+ *     a single comparison does), so that the results do not depend on the threads' timing;
+ *   - reuse: a job whose model-side inputs (its overrides as text and numbers) are those of
+ *     the kept evaluation is not run again (a change of measurement-side keys only, such as
+ *     measurement.NAME.tdc_shift_deg, runs nothing);
+ *   - the friction shortcut (cmp_memo_create's friction flag): a job whose inputs differ from
+ *     the kept ones only in friction.c1 .. c6, at a held speed (crank.mode = fixed_speed: no
+ *     crank dynamics, so no transient friction (R8), and no governor moving the rack) and with
+ *     an aftercooler whose effectiveness does not depend on bmep (engine.airpath = plenum,
+ *     aftercooler.effectiveness_mode = constant, or b2 = b3 = 0; R9c), is not run: there the
+ *     friction torque (R5a-f) is a sum c1 F1 + ... + c6 F6 whose F_k the friction constants do
+ *     not change, and the cylinders, the air path and every other output do not see it.  A
+ *     points job gets its friction torque, brake torque and work, bmep, bsfc and the cylinders'
+ *     friction work and bsfc from the kept run plus sum (c_k - c0_k) F_k; a trace job's
+ *     pressure is the kept one.  The F_k come from six runs of the kept inputs with c = e_k
+ *     (from the kept run's own start), made once per kept evaluation.  The result is the
+ *     model's own to rounding when the integration does not depend on the friction constants
+ *     (solver.scheme = fixed without a steady-state search: tests/test_calfit.c checks every
+ *     column to 1e-9 against full runs); with error-controlled steps or a steady-state search
+ *     the full run differs from it by the integrator's and the search's tolerance, as two full
+ *     runs from different starts do.
+ * A memo keeps (accepts, cmp_memo_accept) the runs of an evaluation when its caller says so (a
+ * calibration: when the point was the best so far); until then the last evaluation's runs are
+ * held, and the next evaluation discards them.  A memo made with a reference memo keeps nothing
+ * of its own and starts from and reuses the reference's kept runs (read only: the reference
+ * must not accept while it is in use), so that several threads evaluate around one point.
+ * Invariant: a cmp is immutable after cmp_create; cmp_evaluate may run on several threads, each
+ * with its own memo (or none).
  */
 #ifndef TDSIM_CMP_H
 #define TDSIM_CMP_H
@@ -49,6 +79,8 @@ typedef struct cmp_residual {
     int meas;          /* measurement index */
     int entry;         /* its (disjoint) entry */
     double x;          /* trace: angle, deg; cycles: cycle (or t_s); points: row number */
+    size_t item;       /* its place in its measurement: the trace sample (0-based, of the
+                          measured grid), the cycles or points row (0-based) */
     double measured, model;
     double value;      /* model - measured, the channel's unit */
     double sigma;      /* NaN: none given */
@@ -112,10 +144,14 @@ typedef struct cmp_result {
     double chi2_dof;
     int nmeas;
     cmp_meas_out m[MEAS_MAX];
-    int runs;          /* model runs made */
+    int runs;          /* model runs made (with a memo: the friction shortcut's too) */
+    int reused;        /* jobs taken from a memo as they were */
+    int shortcut;      /* points and traces taken from a memo by the friction shortcut */
     double time_runs;  /* s wall for the runs */
     double time_process; /* s wall for reading nothing, processing and metrics */
 } cmp_result;
+
+typedef struct cmp_memo cmp_memo; /* opaque: what a thread of evaluations keeps (see above) */
 
 typedef struct cmp_options {
     int jobs;                       /* concurrent runs (<= 0: all processors) */
@@ -124,6 +160,7 @@ typedef struct cmp_options {
     const model_value *values;      /* the same by number (user units) */
     size_t nvalues;
     const volatile int *interrupt;
+    cmp_memo *memo;                 /* NULL: none (every job runs, warm-started in a chain) */
     void (*progress)(void *ctx, int done, int total); /* after each run; may be NULL */
     void *progress_ctx;
 } cmp_options;
@@ -144,5 +181,26 @@ const meas_params *cmp_params(const cmp *c, int i);
 td_status cmp_evaluate(const cmp *c, const cmp_options *o, cmp_result *res, td_error *err);
 
 void cmp_result_free(cmp_result *r);
+
+/* 1 if a measurement key decides how its file is read (file, kind, angle_column, cycles, ...):
+ * fixed once the comparison exists, so not an override. */
+int cmp_is_reader_key(const char *key);
+
+/* A memo for evaluations of c (see above): friction 1 allows the friction shortcut; ref (may be
+ * NULL) a memo whose kept runs this one starts from and reuses instead of keeping its own. */
+td_status cmp_memo_create(const cmp *c, const cmp_memo *ref, int friction, cmp_memo **out,
+                          td_error *err);
+
+void cmp_memo_free(cmp_memo *m);
+
+/* Keep the runs of the memo's last evaluation (a memo made with a reference keeps nothing). */
+void cmp_memo_accept(cmp_memo *m);
+
+/* What a memo did so far: model runs, jobs reused, jobs by the friction shortcut, runs made
+ * for the shortcut's F_k. */
+typedef struct cmp_memo_stats {
+    long runs, reused, shortcut, basis_runs;
+} cmp_memo_stats;
+void cmp_memo_get_stats(const cmp_memo *m, cmp_memo_stats *s);
 
 #endif

@@ -123,7 +123,7 @@ void cmp_free(cmp *c)
 /* ---------------------------------------------------------------- measurement-side overrides */
 
 /* Keys that decide how a file is read: fixed once the comparison exists. */
-static int reader_key(const char *key)
+int cmp_is_reader_key(const char *key)
 {
     static const char *const keys[] = {"file", "kind", "angle_column", "pressure_unit",
                                        "pressure_reference", "ambient_pressure_bar", "cylinder",
@@ -148,7 +148,7 @@ static td_status apply_meas_override(meas_params *p, const char *name, const cha
         return td_fail(err, TD_ERR_INPUT, "override %s: no such measurement key (a "
                        "[measurement.NAME] of the case and a key of tdsim params measurement)",
                        name);
-    if (reader_key(d->key))
+    if (cmp_is_reader_key(d->key))
         return td_fail(err, TD_ERR_INPUT, "override %s: %s decides how the file is read; set it "
                        "in the case", name, d->key);
     td_status st;
@@ -233,7 +233,14 @@ typedef struct job {
     thermo_db db;
     record_cycle last;       /* the last completed row */
     int have_last;
+    /* with a memo */
+    int borrowed;            /* its results belong to the memo (free_jobs leaves them) */
+    int how;                 /* job_how */
+    int nruns;               /* model runs made for it */
+    int nbasis;              /* of them, for the friction shortcut's F_k */
 } job;
+
+enum job_how { JOB_RAN = 0, JOB_REUSED = 1, JOB_SHORTCUT = 2 };
 
 /* Append a text override to a job; returns 0, or -1 if there is no room. */
 static int job_set(job *j, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -381,8 +388,10 @@ static double now_s(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-/* Run job j (warm: the state to start from, or NULL; *state_out receives the new one). */
-static void run_job(pool *P, job *j, const sim_state *warm)
+/* Run job j (warm: the state to start from, or NULL; values, nvalues: the numeric overrides,
+ * NULL: the pool's); with keep_state the state found is returned in j->res.state. */
+static void run_job_with(pool *P, job *j, const sim_state *warm, const model_value *values,
+                         size_t nvalues, int keep_state)
 {
     const char *sets[2 * MAX_JOB_SETS];
     size_t n = 0;
@@ -406,20 +415,21 @@ static void run_job(pool *P, job *j, const sim_state *warm)
     model_run_opts ro = {.mode = steady ? MODEL_STEADY : MODEL_TRANSIENT,
                          .sets = sets,
                          .nsets = n,
-                         .values = P->mvalues,
-                         .nvalues = P->nmvalues,
+                         .values = values ? values : P->mvalues,
+                         .nvalues = values ? nvalues : P->nmvalues,
                          .label = label,
                          .sim = {.traces = j->kind == JOB_TRACE,
                                  .keep_rows = j->kind == JOB_CYCLES || !steady,
                                  .observer = j->kind == JOB_TRACE ? &obs : NULL,
                                  .warm = warm,
-                                 .keep_state = steady,
+                                 .keep_state = keep_state,
                                  .interrupt = P->o->interrupt}};
     j->row_traced = j->row_prev = -1;
     const double t0 = now_s();
     td_error_clear(&j->err);
     j->st = model_run(P->c->m, &ro, &j->res, &j->err);
     j->time = now_s() - t0;
+    j->nruns++;
     if (j->st == TD_OK && j->kind == JOB_POINT && !steady) {
         if (j->res.nrows > 0)
             j->res.steady = j->res.rows[j->res.nrows - 1];
@@ -427,6 +437,16 @@ static void run_job(pool *P, job *j, const sim_state *warm)
             j->st = td_fail(&j->err, TD_ERR_SOLVER, "the run reported no cycle");
     }
 }
+
+/* Run job j as a comparison does: its points keep their steady state for the next one. */
+static void run_job(pool *P, job *j, const sim_state *warm)
+{
+    const int steady = j->kind == JOB_POINT &&
+                       model_case(P->c->m)->steady.method != STEADY_NONE;
+    run_job_with(P, j, warm, NULL, 0, steady || P->o->memo != NULL);
+}
+
+static void memo_job(pool *P, job *j, int i);
 
 static void *worker(void *arg)
 {
@@ -443,6 +463,8 @@ static void *worker(void *arg)
         int stop = P->o->interrupt && *P->o->interrupt;
         if (stop) {
             j->st = td_fail(&j->err, TD_ERR_INTERRUPTED, "interrupted");
+        } else if (P->o->memo) {
+            memo_job(P, j, i);
         } else {
             run_job(P, j, j->kind == JOB_POINT && warm_meas == j->meas ? warm : NULL);
             if (j->kind == JOB_POINT && j->st == TD_OK && j->res.state) {
@@ -513,13 +535,20 @@ static td_status make_jobs(const cmp *c, const meas_params *p, job **out, int *n
     return TD_OK;
 }
 
+/* The arrays a job's results own. */
+static void free_job_results(job *j)
+{
+    sim_result_free(&j->res);
+    free(j->smp);
+    free(j->prev);
+    j->smp = j->prev = NULL;
+}
+
 static void free_jobs(job *jobs, int n)
 {
-    for (int i = 0; i < n; i++) {
-        sim_result_free(&jobs[i].res);
-        free(jobs[i].smp);
-        free(jobs[i].prev);
-    }
+    for (int i = 0; i < n; i++)
+        if (!jobs[i].borrowed)
+            free_job_results(&jobs[i]);
     free(jobs);
 }
 
@@ -543,6 +572,374 @@ static void run_jobs(pool *P)
     for (int i = 0; i < started; i++)
         pthread_join(th[i], NULL);
     pthread_mutex_destroy(&P->mu);
+}
+
+/* ---------------------------------------------------------------- memo */
+
+#define NFRIC 6 /* friction.c1 .. c6 (R5a-f) */
+
+/* A job's run kept (or held) by a memo. */
+typedef struct memo_run {
+    int have;
+    job j;                       /* its results: the memo owns their arrays */
+    char *inputs;                /* its model-side inputs, the friction constants' values left out */
+    double fric[NFRIC];          /* the friction constants its numbers set (NaN: none does) */
+    sim_state *start;            /* kept: the state its run started from (owned; NULL: cold) */
+    const sim_state *start_ref;  /* held: the same, still the kept run's */
+    long gen;                    /* kept runs are numbered; the F_k belong to one */
+} memo_run;
+
+/* The friction shortcut's coefficients for one job (see cmp.h). */
+typedef struct memo_basis {
+    long gen;                    /* the kept run they belong to (0: none yet) */
+    int ok;                      /* 1: the job qualifies and the F_k are there */
+    double c0[NFRIC];            /* the kept run's friction constants */
+    double f_eng[NFRIC];         /* mean friction torque per unit c_k, N m */
+    double f_cyl[NFRIC][TD_MAX_CYL]; /* each cylinder's friction work per unit c_k, J */
+} memo_basis;
+
+struct cmp_memo {
+    const cmp *c;
+    const cmp_memo *ref;
+    int friction;
+    int njobs;
+    memo_run *kept;              /* njobs; unused with a reference */
+    memo_run *held;              /* njobs: the last evaluation's own runs */
+    memo_basis *basis;           /* njobs */
+    long gen;
+    cmp_memo_stats stats;
+};
+
+static const char *const fric_keys[NFRIC] = {"friction.c1", "friction.c2", "friction.c3",
+                                             "friction.c4", "friction.c5", "friction.c6"};
+
+static int fric_index(const char *key)
+{
+    for (int k = 0; k < NFRIC; k++)
+        if (strcmp(key, fric_keys[k]) == 0)
+            return k;
+    return -1;
+}
+
+/* The jobs of a comparison (a fixed number: one per trace and transient, one per points row). */
+static int count_jobs(const cmp *c)
+{
+    int total = 0;
+    for (int i = 0; i < c->n; i++)
+        total += c->d[i].kind == MEAS_POINTS ? (int)c->d[i].tab.nrows : 1;
+    return total;
+}
+
+static void memo_run_free(memo_run *r)
+{
+    if (!r->have)
+        return;
+    free_job_results(&r->j);
+    free(r->inputs);
+    sim_state_free(r->start);
+    memset(r, 0, sizeof *r);
+}
+
+td_status cmp_memo_create(const cmp *c, const cmp_memo *ref, int friction, cmp_memo **out,
+                          td_error *err)
+{
+    *out = NULL;
+    if (ref && ref->c != c)
+        return td_fail(err, TD_ERR_INPUT, "cmp_memo_create: the reference memo is another "
+                       "comparison's");
+    cmp_memo *m = calloc(1, sizeof *m);
+    const int n = count_jobs(c);
+    const size_t nj = (size_t)(n > 0 ? n : 1);
+    if (m) {
+        m->kept = ref ? NULL : calloc(nj, sizeof *m->kept);
+        m->held = calloc(nj, sizeof *m->held);
+        m->basis = calloc(nj, sizeof *m->basis);
+    }
+    if (!m || (!ref && !m->kept) || !m->held || !m->basis) {
+        cmp_memo_free(m);
+        return td_fail(err, TD_ERR_NOMEM, "out of memory");
+    }
+    m->c = c;
+    m->ref = ref;
+    m->friction = friction;
+    m->njobs = n;
+    *out = m;
+    return TD_OK;
+}
+
+void cmp_memo_free(cmp_memo *m)
+{
+    if (!m)
+        return;
+    for (int i = 0; i < m->njobs; i++) {
+        if (m->kept)
+            memo_run_free(&m->kept[i]);
+        memo_run_free(&m->held[i]);
+    }
+    free(m->kept);
+    free(m->held);
+    free(m->basis);
+    free(m);
+}
+
+/* Drop the runs held since the last evaluation. */
+static void memo_release(cmp_memo *m)
+{
+    for (int i = 0; i < m->njobs; i++)
+        memo_run_free(&m->held[i]);
+}
+
+void cmp_memo_accept(cmp_memo *m)
+{
+    if (!m)
+        return;
+    if (m->ref) {
+        memo_release(m);
+        return;
+    }
+    for (int i = 0; i < m->njobs; i++) {
+        memo_run *h = &m->held[i], *k = &m->kept[i];
+        if (!h->have)
+            continue;
+        /* the new kept run started from the old one's state: it moves over with it */
+        sim_state *start = NULL;
+        if (k->have && h->start_ref && h->start_ref == k->j.res.state) {
+            start = k->j.res.state;
+            k->j.res.state = NULL;
+        }
+        memo_run_free(k);
+        *k = *h;
+        k->start = start;
+        k->start_ref = NULL;
+        k->gen = ++m->gen;
+        memset(h, 0, sizeof *h);
+    }
+}
+
+void cmp_memo_get_stats(const cmp_memo *m, cmp_memo_stats *s)
+{
+    *s = m->stats;
+}
+
+/* The kept run of job i (the reference's for a memo made with one). */
+static const memo_run *memo_kept(const cmp_memo *m, int i)
+{
+    return m->ref ? &m->ref->kept[i] : &m->kept[i];
+}
+
+/* Job j's model-side inputs as text (its overrides, then the pool's; the numbers but the
+ * friction constants' values, which go to fric), malloc'ed; NULL when out of memory. */
+static char *job_inputs(const pool *P, const job *j, double *fric)
+{
+    size_t len = 16;
+    for (int i = 0; i < j->nsets; i++)
+        len += strlen(j->sets[i]) + 1;
+    for (int i = 0; i < P->nmsets; i++)
+        len += strlen(P->msets[i]) + 1;
+    for (size_t i = 0; i < P->nmvalues; i++)
+        len += strlen(P->mvalues[i].key) + 32;
+    char *s = malloc(len);
+    if (!s)
+        return NULL;
+    size_t used = 0;
+    for (int i = 0; i < j->nsets; i++)
+        used += (size_t)snprintf(s + used, len - used, "%s\n", j->sets[i]);
+    for (int i = 0; i < P->nmsets; i++)
+        used += (size_t)snprintf(s + used, len - used, "%s\n", P->msets[i]);
+    used += (size_t)snprintf(s + used, len - used, "#\n");
+    for (int k = 0; k < NFRIC; k++)
+        fric[k] = NAN;
+    for (size_t i = 0; i < P->nmvalues; i++) {
+        const int k = fric_index(P->mvalues[i].key);
+        if (k >= 0) { /* the key is part of the inputs, its value is not */
+            fric[k] = P->mvalues[i].value;
+            used += (size_t)snprintf(s + used, len - used, "%s\n", P->mvalues[i].key);
+        } else {
+            used += (size_t)snprintf(s + used, len - used, "%s=%a\n", P->mvalues[i].key,
+                                     P->mvalues[i].value);
+        }
+    }
+    return s;
+}
+
+static int same_fric(const double *a, const double *b)
+{
+    for (int k = 0; k < NFRIC; k++)
+        if (!(a[k] == b[k] || (isnan(a[k]) && isnan(b[k]))))
+            return 0;
+    return 1;
+}
+
+/* The pool's numbers with the friction constants set to fric (NaN: left as they are) and then,
+ * with unit >= 0, all six to the unit vector e_unit; n receives the count.  malloc'ed. */
+static model_value *fric_values(const pool *P, const double *fric, int unit, size_t *n)
+{
+    model_value *v = malloc((P->nmvalues + NFRIC + 1) * sizeof *v);
+    if (!v)
+        return NULL;
+    size_t k = 0;
+    for (size_t i = 0; i < P->nmvalues; i++) {
+        v[k] = P->mvalues[i];
+        const int f = fric_index(v[k].key);
+        if (f >= 0 && !isnan(fric[f]))
+            v[k].value = fric[f];
+        k++;
+    }
+    for (int f = 0; unit >= 0 && f < NFRIC; f++)
+        v[k++] = (model_value){fric_keys[f], f == unit ? 1.0 : 0.0};
+    *n = k;
+    return v;
+}
+
+/* Does job j (with the kept run k's inputs) qualify for the friction shortcut: a held speed
+ * and an aftercooler effectiveness that does not depend on bmep (see cmp.h)?  c0 receives the
+ * friction constants of the kept run. */
+static int fric_qualifies(const pool *P, const job *j, const memo_run *k, double *c0)
+{
+    if (j->kind != JOB_POINT && j->kind != JOB_TRACE)
+        return 0;
+    size_t nv;
+    model_value *v = fric_values(P, k->fric, -1, &nv);
+    td_case *e = malloc(sizeof *e);
+    const char *sets[2 * MAX_JOB_SETS];
+    size_t n = 0;
+    for (int i = 0; i < j->nsets; i++)
+        sets[n++] = j->sets[i];
+    for (int i = 0; i < P->nmsets; i++)
+        sets[n++] = P->msets[i];
+    const model_run_opts ro = {.sets = sets, .nsets = n, .values = v, .nvalues = nv};
+    int ok = v && e && model_check(P->c->m, &ro, e, NULL) == TD_OK;
+    if (ok) {
+        const td_params *M = &e->model;
+        const int bmep_free = M->engine.airpath == AIRPATH_PLENUM ||
+                              M->ac.eps_mode == AC_EPS_CONSTANT ||
+                              (M->ac.b2 == 0 && M->ac.b3 == 0);
+        ok = M->crank.mode == CRANK_FIXED_SPEED && bmep_free;
+        for (int f = 0; f < NFRIC; f++)
+            c0[f] = M->fric.c[f];
+    }
+    free(v);
+    free(e);
+    /* a points job scales its brake work: it must have some */
+    if (ok && j->kind == JOB_POINT)
+        ok = k->j.res.steady.W_brake != 0 && k->j.res.steady.bmep != 0;
+    return ok;
+}
+
+/* The F_k of job j from six runs of the kept inputs with c = e_k, from the kept run's start. */
+static void make_basis(pool *P, job *j, const memo_run *k, memo_basis *b)
+{
+    b->gen = k->gen;
+    b->ok = fric_qualifies(P, j, k, b->c0);
+    if (!b->ok || j->kind != JOB_POINT)
+        return; /* a trace's pressure does not depend on friction there */
+    job *t = malloc(sizeof *t);
+    if (!t) {
+        b->ok = 0;
+        return;
+    }
+    for (int f = 0; f < NFRIC && b->ok; f++) {
+        size_t nv;
+        model_value *v = fric_values(P, k->fric, f, &nv);
+        memcpy(t, j, sizeof *t);
+        memset(&t->res, 0, sizeof t->res);
+        t->smp = t->prev = NULL;
+        t->ns = t->caps = t->nprev = t->capprev = 0;
+        t->nruns = 0;
+        if (v)
+            run_job_with(P, t, k->start, v, nv, 0);
+        b->ok = v && t->st == TD_OK;
+        j->nruns += t->nruns;
+        j->nbasis += t->nruns;
+        if (b->ok) {
+            const record_cycle *r = &t->res.steady;
+            b->f_eng[f] = r->fric_torque;
+            for (int c = 0; c < r->n_cyl && c < TD_MAX_CYL; c++)
+                b->f_cyl[f][c] = r->cyl[c].W_fric;
+        }
+        free_job_results(t);
+        free(v);
+    }
+    free(t);
+}
+
+/* Job j from the kept run k by the friction shortcut with the constants fric (see cmp.h). */
+static void apply_shortcut(job *j, const memo_run *k, const memo_basis *b, const double *fric)
+{
+    *j = k->j;
+    j->borrowed = 1;
+    j->how = JOB_SHORTCUT;
+    if (j->kind != JOB_POINT)
+        return;
+    double dc[NFRIC];
+    for (int f = 0; f < NFRIC; f++)
+        dc[f] = (isnan(fric[f]) ? b->c0[f] : fric[f]) - b->c0[f];
+    record_cycle *r = &j->res.steady;
+    double dT = 0;
+    for (int f = 0; f < NFRIC; f++)
+        dT += dc[f] * b->f_eng[f];
+    const double W0 = r->W_brake;
+    r->fric_torque += dT;
+    r->brake_torque -= dT;
+    r->W_brake -= TD_4PI * dT;
+    r->bmep *= r->W_brake / W0;
+    for (int c = 0; c < r->n_cyl && c < TD_MAX_CYL; c++) {
+        record_cyl *y = &r->cyl[c];
+        for (int f = 0; f < NFRIC; f++)
+            y->W_fric += dc[f] * b->f_cyl[f][c];
+        const double wb = y->W_ind - y->W_fric;
+        y->bsfc = wb != 0 ? y->fuel / wb : NAN;
+    }
+    record_cycle_finish(r);
+}
+
+/* Job j (number i) with a memo: reused, by the shortcut, or run and held. */
+static void memo_job(pool *P, job *j, int i)
+{
+    cmp_memo *mm = P->o->memo;
+    const memo_run *k = memo_kept(mm, i);
+    double fric[NFRIC];
+    char *inputs = job_inputs(P, j, fric);
+    if (!inputs) {
+        j->st = td_fail(&j->err, TD_ERR_NOMEM, "out of memory");
+        return;
+    }
+    const int same_inputs = k->have && strcmp(k->inputs, inputs) == 0;
+    if (same_inputs && same_fric(k->fric, fric)) {
+        *j = k->j;
+        j->borrowed = 1;
+        j->how = JOB_REUSED;
+        j->nruns = 0;
+        free(inputs);
+        return;
+    }
+    if (same_inputs && mm->friction) {
+        memo_basis *b = &mm->basis[i];
+        if (b->gen != k->gen)
+            make_basis(P, j, k, b);
+        if (b->ok) {
+            const int nruns = j->nruns, nbasis = j->nbasis;
+            apply_shortcut(j, k, b, fric);
+            j->nruns = nruns;
+            j->nbasis = nbasis;
+            free(inputs);
+            return;
+        }
+    }
+    const sim_state *warm = k->have ? k->j.res.state : NULL;
+    run_job(P, j, warm);
+    if (j->st != TD_OK) {
+        free(inputs);
+        return;
+    }
+    memo_run *h = &mm->held[i];
+    memo_run_free(h);
+    h->have = 1;
+    h->j = *j;
+    h->inputs = inputs;
+    memcpy(h->fric, fric, sizeof h->fric);
+    h->start_ref = warm;
+    j->borrowed = 1; /* the memo holds the results now */
 }
 
 /* ---------------------------------------------------------------- the result */
@@ -639,8 +1036,8 @@ static double row_sigma(const meas_params *p, const meas_data *d, int k, size_t 
 }
 
 /* One residual of entry e. */
-static void put(builder *b, int meas, size_t entry, double x, double measured, double modeled,
-                double sigma, double weight)
+static void put(builder *b, int meas, size_t entry, double x, size_t item, double measured,
+                double modeled, double sigma, double weight)
 {
     cmp_residual *x_ = add_res(b);
     if (!x_)
@@ -648,6 +1045,7 @@ static void put(builder *b, int meas, size_t entry, double x, double measured, d
     x_->meas = meas;
     x_->entry = (int)entry;
     x_->x = x;
+    x_->item = item;
     x_->measured = measured;
     x_->model = modeled;
     x_->value = modeled - measured;
@@ -861,7 +1259,8 @@ static td_status trace_entries(builder *b, int mi, const meas_params *p, const c
             if (!in_win(rm->theta[i], &w[k]))
                 continue;
             const double pm = rm->p[i] / TD_BAR, pd = t->model_p[i] / TD_BAR;
-            put(b, mi, ei, rm->theta[i] / TD_DEG, pm, pd, key_sigma(p, "p_bar", pm), p->weight);
+            put(b, mi, ei, rm->theta[i] / TD_DEG, (size_t)i, pm, pd, key_sigma(p, "p_bar", pm),
+                p->weight);
         }
         en = &b->r->ent[ei];
         if (k == nw) { /* the whole cycle: the residuals of its windows */
@@ -983,7 +1382,7 @@ static td_status compare_points(builder *b, int mi, const meas_params *p, const 
         double sm = 0, smod = 0, sabs = 0;
         for (size_t r = 0; r < nr; r++) {
             const double v = meas_value(d, k, r), mv = mo->model[r * (size_t)d->nch + (size_t)k];
-            put(b, mi, ei, (double)(r + 1), v, mv, row_sigma(p, d, k, r), p->weight);
+            put(b, mi, ei, (double)(r + 1), r, v, mv, row_sigma(p, d, k, r), p->weight);
             sm += v;
             smod += mv;
             sabs += fabs(v);
@@ -1046,8 +1445,8 @@ static td_status compare_cycles(builder *b, int mi, const meas_params *p, const 
         double sabs = 0, mmin = INFINITY, mmax = -INFINITY, dmin = INFINITY, dmax = -INFINITY;
         for (size_t r = 0; r < nr; r++) {
             const double v = meas_value(d, k, r), mv = mo->model[r * (size_t)d->nch + (size_t)k];
-            put(b, mi, ei, table_value(&d->tab, r, (size_t)d->x_col), v, mv, row_sigma(p, d, k, r),
-                p->weight);
+            put(b, mi, ei, table_value(&d->tab, r, (size_t)d->x_col), r, v, mv,
+                row_sigma(p, d, k, r), p->weight);
             sabs += fabs(v);
             mmin = fmin(mmin, v), mmax = fmax(mmax, v);
             dmin = fmin(dmin, mv), dmax = fmax(dmax, mv);
@@ -1224,12 +1623,27 @@ td_status cmp_evaluate(const cmp *c, const cmp_options *o, cmp_result *res, td_e
         st = model_overrides(c, o, &P, err);
     if (!st)
         st = make_jobs(c, p, &jobs, &njobs, err);
+    if (!st && o->memo && o->memo->njobs != njobs)
+        st = td_fail(err, TD_ERR_INPUT, "cmp_evaluate: the memo belongs to another comparison");
+    if (!st && o->memo)
+        memo_release(o->memo);
     const double t0 = now_s();
     if (!st && njobs > 0) {
         P.jobs = jobs;
         P.njobs = njobs;
         run_jobs(&P);
-        res->runs = njobs;
+        for (int i = 0; i < njobs; i++) {
+            res->runs += o->memo ? jobs[i].nruns : 1;
+            res->reused += jobs[i].how == JOB_REUSED;
+            res->shortcut += jobs[i].how == JOB_SHORTCUT;
+            if (o->memo)
+                o->memo->stats.basis_runs += jobs[i].nbasis;
+        }
+        if (o->memo) {
+            o->memo->stats.runs += res->runs;
+            o->memo->stats.reused += res->reused;
+            o->memo->stats.shortcut += res->shortcut;
+        }
         st = job_failure(c, jobs, njobs, err);
     }
     const double t1 = now_s();
