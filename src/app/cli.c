@@ -6,6 +6,8 @@
  * other option is a usage error (exit 2) that names the option and the command. */
 #include "tdsim/cli.h"
 #include "tdsim/bench.h"
+#include "tdsim/calfit.h"
+#include "tdsim/calout.h"
 #include "tdsim/cfg.h"
 #include "tdsim/cmp.h"
 #include "tdsim/cmpout.h"
@@ -44,14 +46,16 @@ static const char *const usage_main =
     "  sweep CASE.ini    run the variants of a case's [sweep] section concurrently\n"
     "  compare CASE.ini  compare the model with the case's [measurement.NAME] data: where it\n"
     "                    fails, by channel, window and point; CSV files, plots, report.html\n"
+    "  calibrate CASE.ini  fit the case's [calibrate] params to its measurements (NLopt):\n"
+    "                    values, standard errors, correlations, what the data cannot tell apart\n"
     "  plot DIR          draw the PNG plots of a run or sweep directory with gnuplot\n"
     "  help COMMAND      detailed help for a command (the options it takes)\n"
     "\n"
     "options (each command takes only those its help lists):\n"
     "  --set SECTION.KEY=VALUE   override a parameter (repeatable; see `tdsim params`):\n"
-    "                            run, steady, sweep, compare, bench, check\n"
+    "                            run, steady, sweep, compare, calibrate, bench, check\n"
     "  --out DIR                 output directory (default out/<case name>): run, steady, sweep,\n"
-    "                            compare\n"
+    "                            compare, calibrate\n"
     "\n"
     "exit status: 0 success (a stalled engine is a result, see summary.csv), 2 bad input or\n"
     "usage, 3 the simulation failed, 4 an output file could not be written, 130 interrupted.\n";
@@ -163,6 +167,39 @@ static const char *const usage_compare =
     "  --no-plots     do not draw plots\n"
     "  --quiet        no progress messages on stderr\n";
 
+static const char *const usage_calibrate =
+    "usage: tdsim calibrate CASE.ini [--out DIR] [-j N] [--resume] [--set SECTION.KEY=VALUE]...\n"
+    "                                [--no-plots] [--quiet]\n"
+    "\n"
+    "Fits the keys the case's [calibrate] section names (params = friction.c1 friction.c2 ...;\n"
+    "any real model key, key_cylN per cylinder, or measurement.NAME.key) to its measurements:\n"
+    "NLopt minimises the chi^2 of tdsim compare (or Huber's loss) within the bounds, then the\n"
+    "Jacobian at the optimum gives standard errors, 95 % intervals, correlations and the\n"
+    "parameter combinations the data cannot tell apart.  Keys of [calibrate] (see tdsim params\n"
+    "calibrate): bounds.KEY = LOWER UPPER, scale.KEY = lin | log, algorithm, global, maxeval,\n"
+    "xtol_rel, starts, seed, robust = none | huber, measurements = all | NAME[:WEIGHT] ...\n"
+    "Progress (evaluation, best objective, parameters, time) goes to stderr.  Writes into DIR\n"
+    "(default out/<case name>/calibrate):\n"
+    "  calibrated.ini       the case (included) with the fitted values: tdsim run and tdsim\n"
+    "                       compare take it as it is; rewritten at every improvement\n"
+    "  history.csv          every evaluation: evaluation, wall_time_s, objective, parameters\n"
+    "  parameters.csv       name, unit, initial, fitted, lower, upper, at_bound, std_error,\n"
+    "                       ci95_low, ci95_high\n"
+    "  correlation.csv      the correlation matrix of the fitted parameters\n"
+    "  identifiability.csv  eigenvalues and vectors, condition number, what is not identifiable\n"
+    "  objective.png        the objective over the evaluations (gnuplot)\n"
+    "  before/, after/      tdsim compare's files at the start and at the fitted values\n"
+    "and prints the objective before -> after and each parameter +- its standard error, with\n"
+    "warnings (at a bound, not identifiable, not converged).  Ctrl-C stops it (exit 130) with\n"
+    "calibrated.ini holding the best point so far; --resume continues from DIR/history.csv.\n"
+    "\n"
+    "  --out DIR      output directory\n"
+    "  -j N, -jN      model runs at once (1..64; default: all processors)\n"
+    "  --resume       continue the calibration whose history.csv is in DIR\n"
+    "  --set S.K=V    override a parameter after the files are read (repeatable)\n"
+    "  --no-plots     do not draw plots\n"
+    "  --quiet        no progress messages on stderr\n";
+
 static const char *const usage_check =
     "usage: tdsim check CASE.ini [--set SECTION.KEY=VALUE]...\n"
     "\n"
@@ -196,7 +233,8 @@ enum {
     OPT_CYCLES = 1 << 7,  /* --cycles N */
     OPT_REFERENCE = 1 << 8, /* --reference */
     OPT_BASELINE = 1 << 9, /* --baseline "S.K=V;S.K=V" */
-    OPT_WARM = 1 << 10    /* --warm-from S.K=V */
+    OPT_WARM = 1 << 10,   /* --warm-from S.K=V */
+    OPT_RESUME = 1 << 11  /* --resume */
 };
 
 /* A command: its name, the options it takes, what its one argument is (NULL: none required,
@@ -214,6 +252,8 @@ static const cli_command commands[] = {
     {"sweep", OPT_JOBS | OPT_OUT | OPT_SET | OPT_NO_PLOTS | OPT_QUIET, "a case file", &usage_sweep},
     {"compare", OPT_JOBS | OPT_OUT | OPT_SET | OPT_NO_PLOTS | OPT_QUIET, "a case file",
      &usage_compare},
+    {"calibrate", OPT_JOBS | OPT_OUT | OPT_SET | OPT_RESUME | OPT_NO_PLOTS | OPT_QUIET,
+     "a case file", &usage_calibrate},
     {"bench", OPT_CYCLES | OPT_SET | OPT_REFERENCE | OPT_BASELINE | OPT_WARM, "a case file",
      &usage_bench},
     {"check", OPT_SET, "a case file", &usage_check},
@@ -228,7 +268,7 @@ typedef struct cli_args {
     const char *out_dir;
     const char *sets[MAX_SETS];
     size_t nsets;
-    int traces, plots, quiet, plain, cycles, jobs, reference;
+    int traces, plots, quiet, plain, cycles, jobs, reference, resume;
     const char *baseline;  /* bench: "S.K=V;S.K=V" */
     const char *warm_from; /* bench: S.K=V */
 } cli_args;
@@ -261,7 +301,7 @@ static void option_list(unsigned options, char *buf, size_t n)
                  {OPT_OUT, "--out"},        {OPT_SET, "--set"},       {OPT_TRACES, "--traces"},
                  {OPT_NO_PLOTS, "--no-plots"}, {OPT_QUIET, "--quiet"},
                  {OPT_REFERENCE, "--reference"}, {OPT_BASELINE, "--baseline"},
-                 {OPT_WARM, "--warm-from"}};
+                 {OPT_WARM, "--warm-from"}, {OPT_RESUME, "--resume"}};
     size_t used = 0;
     buf[0] = '\0';
     for (size_t i = 0; i < sizeof names / sizeof names[0] && used < n; i++) {
@@ -302,6 +342,8 @@ static unsigned option_of(const char *s)
         return OPT_BASELINE;
     if (strcmp(s, "--warm-from") == 0)
         return OPT_WARM;
+    if (strcmp(s, "--resume") == 0)
+        return OPT_RESUME;
     return 0;
 }
 
@@ -372,6 +414,7 @@ static int parse_args(int argc, char **argv, int first, cli_args *a, FILE *err)
                                    argv[i]);
             break;
         case OPT_REFERENCE: a->reference = 1; break;
+        case OPT_RESUME: a->resume = 1; break;
         case OPT_BASELINE:
         case OPT_WARM:
             if (i + 1 >= argc || !argv[i + 1][0] || !strchr(argv[i + 1], '='))
@@ -410,17 +453,17 @@ static void log_cb(void *ctx, int level, const char *msg)
 /* The whole registry a case file may use (every layer's sections). */
 static void full_registry(param_registry *r)
 {
-    meas_case_registry(r);
+    calfit_case_registry(r);
 }
 
-/* Allocate the whole case block (a meas_case, whose first member is the sweep case *P points
- * at: free(*P) frees it) and load the case into it (with the --set overrides), and check its
- * per-cylinder keys against engine.cylinders; on failure the error is printed, nothing is left
- * allocated and the exit code is returned. */
+/* Allocate the whole case block (a calfit_case, whose first member is the measurement case,
+ * whose first is the sweep case *P points at: free(*P) frees it) and load the case into it
+ * (with the --set overrides), and check its per-cylinder keys against engine.cylinders; on
+ * failure the error is printed, nothing is left allocated and the exit code is returned. */
 static int load_case(const cli_args *a, sweep_case **P, cfg **c, FILE *err)
 {
-    meas_case *M = calloc(1, sizeof *M);
-    *P = M ? &M->sc : NULL;
+    calfit_case *M = calloc(1, sizeof *M);
+    *P = M ? &M->mc.sc : NULL;
     if (!*P) {
         fprintf(err, "tdsim: out of memory\n");
         return 4;
@@ -856,6 +899,299 @@ static int cmd_compare(const cli_args *a, const volatile int *intr, FILE *out, F
     return rc;
 }
 
+/* ---------------------------------------------------------------- tdsim calibrate */
+
+typedef struct cal_ctx {
+    FILE *err;
+    int tty, quiet;
+    calout_history *hist;
+    double time_offset;          /* a resumed run: the wall time of the earlier ones */
+    const calfit *f;
+    const char *case_path;
+    const cli_args *a;
+    char ini[1100];
+    int first_eval;              /* this run's first evaluation */
+    int line_open;               /* a progress line is on the terminal */
+} cal_ctx;
+
+/* "41 s", "3.2 min", "1.5 h" */
+static void fmt_duration(double s, char *buf, size_t n)
+{
+    if (!isfinite(s) || s < 0)
+        snprintf(buf, n, "?");
+    else if (s < 100)
+        snprintf(buf, n, "%.0f s", s);
+    else if (s < 6000)
+        snprintf(buf, n, "%.1f min", s / 60);
+    else
+        snprintf(buf, n, "%.1f h", s / 3600);
+}
+
+/* The progress line of one evaluation (a terminal: rewritten in place). */
+static void cal_progress_line(cal_ctx *k, const calib_progress *p)
+{
+    if (k->first_eval == 0)
+        k->first_eval = p->evaluation;
+    const int done = p->evaluation - k->first_eval + 1;
+    const double left = done > 0 ? (p->planned - p->evaluation) * p->elapsed_s / done : NAN;
+    char el[32], lf[32];
+    fmt_duration(p->elapsed_s + k->time_offset, el, sizeof el);
+    fmt_duration(left, lf, sizeof lf);
+    fprintf(k->err, "%stdsim: evaluation %d of %d (%s): best %.6g (evaluation %d):",
+            k->tty ? "\r" : "", p->evaluation, p->planned, calib_stage_name(p->stage),
+            p->best_objective, p->best_evaluation);
+    for (size_t j = 0; j < calfit_count(k->f); j++)
+        fprintf(k->err, " %s=%.5g", calfit_param(k->f, j)->name, p->best_x[j]);
+    fprintf(k->err, "; %s, about %s left%s", el, lf, k->tty ? "\033[K" : "\n");
+    k->line_open = k->tty;
+    fflush(k->err);
+}
+
+static td_status cal_progress(void *ctx, const calib_progress *p, td_error *err)
+{
+    cal_ctx *k = ctx;
+    td_status st = calout_history_row(k->hist, p, k->time_offset, err);
+    if (st)
+        return st;
+    const int improved = p->best_evaluation == p->evaluation;
+    if (!k->quiet && (k->tty || improved || p->evaluation % 25 == 0 ||
+                      p->evaluation == p->planned))
+        cal_progress_line(k, p);
+    return TD_OK;
+}
+
+/* calibrated.ini at the best point so far. */
+static td_status cal_write_ini(cal_ctx *k, const double *x, const char *comment, td_error *err)
+{
+    return calout_write_case(k->ini, k->case_path, k->a->sets, k->a->nsets, k->f, x, comment,
+                             err);
+}
+
+static td_status cal_improved(void *ctx, const calib_progress *p, td_error *err)
+{
+    cal_ctx *k = ctx;
+    char c[256];
+    snprintf(c, sizeof c, "the best point so far: evaluation %d, objective %.10g",
+             p->best_evaluation, p->best_objective);
+    return cal_write_ini(k, p->best_x, c, err);
+}
+
+/* The terminal summary of a finished calibration. */
+static void print_calibration(FILE *out, const calfit *f, const calib_result *r, const char *dir,
+                              double seconds, const cmp_memo_stats *ms, int plots)
+{
+    const cmp_result *s = calfit_start_comparison(f);
+    const size_t n = calfit_count(f);
+    fprintf(out, "calibrated: %zu parameter%s against %zu values with a sigma (%d measurement%s)\n",
+            n, n == 1 ? "" : "s", r->m, s->nmeas, s->nmeas == 1 ? "" : "s");
+    fprintf(out, "evaluations: %d", r->evaluations);
+    if (r->jacobian_evaluations)
+        fprintf(out, " (+%d for the Jacobian)", r->jacobian_evaluations);
+    fprintf(out, " in %.1f s; model runs %ld, reused %ld, by the friction shortcut %ld (%ld runs "
+                 "for its coefficients)\n",
+            seconds, ms->runs, ms->reused, ms->shortcut, ms->basis_runs);
+    fprintf(out, "objective: %.6g -> %.6g", r->objective_start, r->objective);
+    if (r->have_stats && r->dof > 0)
+        fprintf(out, " (chi2 %.6g, chi2/dof %.4g with %d degrees of freedom)", r->chi2,
+                r->chi2 / r->dof, r->dof);
+    fprintf(out, "\nstopped: %s (%s)\n", r->nlopt_result ? r->nlopt_result : "?",
+            r->converged ? "converged" : "not converged");
+    int w = 0;
+    for (size_t j = 0; j < n; j++)
+        if ((int)strlen(calfit_param(f, j)->name) > w)
+            w = (int)strlen(calfit_param(f, j)->name);
+    for (size_t j = 0; j < n; j++) {
+        const calib_param *p = calfit_param(f, j);
+        const char *u = p->unit && strcmp(p->unit, "1") != 0 ? p->unit : "";
+        fprintf(out, "  %-*s = %-12.6g", w, p->name, r->x[j]);
+        if (r->have_stats)
+            fprintf(out, " +- %-10.3g", r->std_error[j]);
+        fprintf(out, " %-6s (start %.6g, bounds %.6g .. %.6g)\n", u, p->start, p->lower, p->upper);
+    }
+    int nw = 0;
+    char text[CALIB_TEXT_MAX + 256];
+    for (int pass = 0; pass < 2; pass++) { /* count, then print */
+        int k = 0;
+#define WARN(...)                                                                                 \
+    do {                                                                                          \
+        if (pass) {                                                                               \
+            snprintf(text, sizeof text, __VA_ARGS__);                                             \
+            fprintf(out, "%s  %s\n", k == 0 ? "warnings:\n" : "", text);                         \
+        }                                                                                         \
+        k++;                                                                                      \
+    } while (0)
+        if (!r->converged)
+            WARN("not converged: NLopt stopped with %s before xtol_rel was met (raise maxeval, or "
+                 "resume with --resume)", r->nlopt_result ? r->nlopt_result : "?");
+        if (!r->have_stats)
+            WARN("no statistics: %s", r->stats_msg);
+        for (size_t j = 0; r->have_stats && j < n; j++)
+            if (r->at_bound[j])
+                WARN("%s is at its %s bound %.6g: the optimum lies at or beyond it, its "
+                     "statistics are only indicative", calfit_param(f, j)->name,
+                     r->at_bound[j] < 0 ? "lower" : "upper",
+                     r->at_bound[j] < 0 ? calfit_param(f, j)->lower : calfit_param(f, j)->upper);
+        for (size_t g = 0; r->have_stats && g < r->n_dependencies; g++)
+            if (!r->dependencies[g].identifiable)
+                WARN("not identifiable: %s", r->dependencies[g].text);
+        for (size_t j = 0; r->have_stats && j < n; j++)
+            if (r->covers_range[j])
+                WARN("%s: its 95 %% interval covers its whole range: the data do not determine "
+                     "it", calfit_param(f, j)->name);
+        if (r->bad_evaluations)
+            WARN("%d evaluation%s could not be run (the last: %s)", r->bad_evaluations,
+                 r->bad_evaluations == 1 ? "" : "s", r->last_bad_msg);
+#undef WARN
+        nw = k;
+    }
+    for (size_t g = 0; r->have_stats && g < r->n_dependencies; g++)
+        if (r->dependencies[g].identifiable)
+            fprintf(out, "strongly correlated (the data still resolve it): %s\n",
+                    r->dependencies[g].text);
+    if (nw == 0)
+        fprintf(out, "warnings: none\n");
+    fprintf(out, "files (%s/): calibrated.ini history.csv parameters.csv correlation.csv "
+                 "identifiability.csv%s before/ after/\n",
+            dir, plots ? " objective.png" : "");
+}
+
+/* The comparison files of one point into dir/sub. */
+static td_status cal_compare_files(const calfit *f, const cmp_result *r, const char *dir,
+                                   const char *sub, const sweep_case *P, const cfg *c, int plots,
+                                   FILE *err, int quiet)
+{
+    char d[1200], label[256], title[320];
+    snprintf(d, sizeof d, "%s/%s", dir, sub);
+    const char *name = P->c.case_.name[0] ? P->c.case_.name : cfg_case_name(c);
+    snprintf(title, sizeof title, "%s (%s calibration)", text_dir_label(label, sizeof label, name),
+             sub);
+    const cmpout_options oo = {.dir = d, .plots = plots, .title = title,
+                               .description = P->c.case_.description};
+    cmpout_outcome oc;
+    memset(&oc, 0, sizeof oc);
+    td_error e;
+    td_status st = cmpout_write(calfit_comparison(f), r, &oo, &oc, &e);
+    if (st)
+        fprintf(err, "tdsim: %s\n", e.msg);
+    else if (plots && oc.plot_error[0] && !quiet)
+        fprintf(err, "tdsim: no plots in %s: %s\n", d, oc.plot_error);
+    return st;
+}
+
+/* Everything written after a finished calibration. */
+static td_status cal_finish(cal_ctx *k, calfit *f, const sweep_case *P, const cfg *c,
+                            const char *dir, td_error *e)
+{
+    const calib_result *r = calfit_result(f);
+    char comment[256];
+    snprintf(comment, sizeof comment, "fitted: objective %.10g -> %.10g in %d evaluations (%s)",
+             r->objective_start, r->objective, r->evaluations,
+             r->nlopt_result ? r->nlopt_result : "?");
+    td_status st = cal_write_ini(k, r->x, comment, e);
+    if (!st)
+        st = calout_write_results(dir, f, e);
+    if (st)
+        return st;
+    if (k->a->plots) {
+        td_error pe;
+        if (calout_plot(dir, &pe) != TD_OK && !k->a->quiet)
+            fprintf(k->err, "tdsim: no plots: %s\n", pe.msg);
+    }
+    if (cal_compare_files(f, calfit_start_comparison(f), dir, "before", P, c, k->a->plots,
+                          k->err, k->a->quiet))
+        return td_fail(e, TD_ERR_IO, "the comparison before could not be written");
+    cmp_result after;
+    st = calfit_compare(f, r->x, &after, e);
+    if (st)
+        return st;
+    if (cal_compare_files(f, &after, dir, "after", P, c, k->a->plots, k->err, k->a->quiet))
+        st = td_fail(e, TD_ERR_IO, "the comparison after could not be written");
+    cmp_result_free(&after);
+    return st;
+}
+
+/* tdsim calibrate: fit the case's [calibrate] params to its measurements. */
+static int cmd_calibrate(const cli_args *a, const volatile int *intr, FILE *out, FILE *err)
+{
+    sweep_case *P = NULL;
+    cfg *c = NULL;
+    int rc = load_case(a, &P, &c, err);
+    if (rc)
+        return rc;
+    const calfit_case *cc = (const calfit_case *)P;
+    char dir[1024];
+    if (a->out_dir) {
+        snprintf(dir, sizeof dir, "%s", a->out_dir);
+    } else {
+        default_out_dir(dir, sizeof dir, P, c);
+        strncat(dir, "/calibrate", sizeof dir - strlen(dir) - 1);
+    }
+    td_error e;
+    td_error_clear(&e);
+    model *m = NULL;
+    calfit *f = NULL;
+    calout_resume res;
+    memset(&res, 0, sizeof res);
+    cal_ctx k = {.err = err, .tty = isatty(fileno(err)), .quiet = a->quiet, .case_path =
+                 a->case_path, .a = a};
+    snprintf(k.ini, sizeof k.ini, "%s/calibrated.ini", dir);
+    const double t0 = now_s();
+    td_status st = report_mkdir(dir, &e); /* a bad output directory is found before the work */
+    if (!st)
+        st = model_create(&P->c, c, &m, &e);
+    const calfit_options fo = {.jobs = a->jobs, .progress = cal_progress, .improved = cal_improved,
+                               .callback_ctx = &k, .interrupt = intr};
+    if (!st)
+        st = calfit_create(cc, c, m, &fo, &f, &e);
+    k.f = f;
+    char hist[1100];
+    snprintf(hist, sizeof hist, "%s/history.csv", dir);
+    if (!st && a->resume) {
+        st = calout_history_read(hist, f, &res, &e);
+        k.time_offset = res.last_time;
+    }
+    if (!st)
+        st = calout_history_open(hist, f, a->resume, &k.hist, &e);
+    if (!st && !a->quiet)
+        fprintf(err, "tdsim: calibrating %zu parameter%s against %zu values%s\n", calfit_count(f),
+                calfit_count(f) == 1 ? "" : "s", calfit_residual_count(f),
+                a->resume ? " (resumed)" : "");
+    if (!st)
+        st = calfit_run(f, a->resume ? &res.h : NULL, &e);
+    if (k.line_open)
+        fputc('\n', err);
+    const calib_result *r = f ? calfit_result(f) : NULL;
+    if (st == TD_ERR_INTERRUPTED && r && r->evaluations > 0) {
+        fprintf(err, "tdsim: interrupted after %d evaluations; the best point so far (evaluation "
+                     "%d, objective %.6g) is in %s; continue with: tdsim calibrate %s --resume "
+                     "--out %s\n",
+                r->evaluations, r->best_evaluation, r->objective, k.ini, a->case_path, dir);
+        rc = td_status_exit_code(st);
+    } else if (st) {
+        fprintf(err, "tdsim: %s\n", e.msg);
+        rc = td_status_exit_code(st);
+    } else {
+        calout_history_close(k.hist);
+        k.hist = NULL;
+        st = cal_finish(&k, f, P, c, dir, &e);
+        if (st) {
+            fprintf(err, "tdsim: %s\n", e.msg);
+            rc = td_status_exit_code(st);
+        } else {
+            cmp_memo_stats ms;
+            calfit_memo_stats(f, &ms);
+            print_calibration(out, f, calfit_result(f), dir, now_s() - t0, &ms, a->plots);
+        }
+    }
+    calout_history_close(k.hist);
+    calout_resume_free(&res);
+    calfit_free(f);
+    model_free(m);
+    cfg_free(c);
+    free(P);
+    return rc;
+}
+
 /* tdsim check: load and validate the case, the data files it names and an engine built from
  * it (and a sweep's variants); run nothing. */
 static int cmd_check(const cli_args *a, FILE *out, FILE *err)
@@ -950,6 +1286,8 @@ int cli_main(int argc, char **argv, const volatile int *interrupt, FILE *out, FI
         return cmd_sweep(&a, interrupt, out, err);
     if (strcmp(cmd, "compare") == 0)
         return cmd_compare(&a, interrupt, out, err);
+    if (strcmp(cmd, "calibrate") == 0)
+        return cmd_calibrate(&a, interrupt, out, err);
     if (strcmp(cmd, "bench") == 0)
         return cmd_bench(&a, interrupt, out, err);
     return cmd_run(&a, interrupt, out, err, strcmp(cmd, "steady") == 0);
