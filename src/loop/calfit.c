@@ -67,9 +67,13 @@ static const param_desc calfit_desc[] = {
             "weight)"},
     {.key = "diff", .type = PARAM_ENUM, .unit = "-", .choices = "central|forward", .def = 0,
      .offset = CP(diff), .doc = "the Jacobian's finite differences at the optimum"},
-    {.key = "diff_step", .type = PARAM_REAL, .unit = "1", .scale = 1, .def = 1e-3, .min = 0,
+    /* 1 %: a steady state is found to steady.tol (1e-4) with an integration noise of 1e-5 ..
+     * 1e-4, and the step that balances the noise of a difference against its truncation is
+     * about the square root of the noise (the Jacobian of a friction fit at 0.1 % was noise) */
+    {.key = "diff_step", .type = PARAM_REAL, .unit = "1", .scale = 1, .def = 1e-2, .min = 0,
      .max = 0.25, .flags = PARAM_MIN_EXCL, .offset = CP(diff_step),
-     .doc = "their step, fraction of each parameter's range"},
+     .doc = "their step, fraction of each parameter's range (the model's steady states carry "
+            "a noise of ~1e-4: the step is about its square root)"},
     {.key = "shortcut", .type = PARAM_BOOL, .unit = "-", .def = 1, .offset = CP(shortcut),
      .doc = "fit friction.c1..c6 without re-running the cylinders where that is exact (held "
             "speed, aftercooler not following bmep)"},

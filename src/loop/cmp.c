@@ -11,6 +11,7 @@
 
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -591,7 +592,8 @@ typedef struct memo_run {
 
 /* The friction shortcut's coefficients for one job (see cmp.h). */
 typedef struct memo_basis {
-    long gen;                    /* the kept run they belong to (0: none yet) */
+    atomic_long gen;             /* the kept run they belong to (0: none yet); stored last, so
+                                    that another thread that sees it sees the rest */
     int ok;                      /* 1: the job qualifies and the F_k are there */
     double c0[NFRIC];            /* the kept run's friction constants */
     double f_eng[NFRIC];         /* mean friction torque per unit c_k, N m */
@@ -659,6 +661,8 @@ td_status cmp_memo_create(const cmp *c, const cmp_memo *ref, int friction, cmp_m
         cmp_memo_free(m);
         return td_fail(err, TD_ERR_NOMEM, "out of memory");
     }
+    for (size_t i = 0; i < nj; i++)
+        atomic_init(&m->basis[i].gen, 0);
     m->c = c;
     m->ref = ref;
     m->friction = friction;
@@ -829,10 +833,11 @@ static int fric_qualifies(const pool *P, const job *j, const memo_run *k, double
 /* The F_k of job j from six runs of the kept inputs with c = e_k, from the kept run's start. */
 static void make_basis(pool *P, job *j, const memo_run *k, memo_basis *b)
 {
-    b->gen = k->gen;
     b->ok = fric_qualifies(P, j, k, b->c0);
-    if (!b->ok || j->kind != JOB_POINT)
-        return; /* a trace's pressure does not depend on friction there */
+    if (!b->ok || j->kind != JOB_POINT) { /* a trace's pressure does not depend on friction */
+        atomic_store_explicit(&b->gen, k->gen, memory_order_release);
+        return;
+    }
     job *t = malloc(sizeof *t);
     if (!t) {
         b->ok = 0;
@@ -861,6 +866,22 @@ static void make_basis(pool *P, job *j, const memo_run *k, memo_basis *b)
         free(v);
     }
     free(t);
+    atomic_store_explicit(&b->gen, k->gen, memory_order_release);
+}
+
+/* The F_k of job i for the kept run k: this memo's, the reference's when it has them for the
+ * same run (the Jacobian's threads share the optimisation's), or made now. */
+static const memo_basis *get_basis(pool *P, job *j, int i, const memo_run *k)
+{
+    cmp_memo *mm = P->o->memo;
+    memo_basis *b = &mm->basis[i];
+    if (atomic_load_explicit(&b->gen, memory_order_acquire) == k->gen)
+        return b;
+    const memo_basis *rb = mm->ref ? &mm->ref->basis[i] : NULL;
+    if (rb && atomic_load_explicit(&rb->gen, memory_order_acquire) == k->gen)
+        return rb;
+    make_basis(P, j, k, b);
+    return b;
 }
 
 /* Job j from the kept run k by the friction shortcut with the constants fric (see cmp.h). */
@@ -914,9 +935,7 @@ static void memo_job(pool *P, job *j, int i)
         return;
     }
     if (same_inputs && mm->friction) {
-        memo_basis *b = &mm->basis[i];
-        if (b->gen != k->gen)
-            make_basis(P, j, k, b);
+        const memo_basis *b = get_basis(P, j, i, k);
         if (b->ok) {
             const int nruns = j->nruns, nbasis = j->nbasis;
             apply_shortcut(j, k, b, fric);
