@@ -457,11 +457,221 @@ static void test_friction_recovered_with_standard_errors(void **state)
     assert_between(cm, 0.5, 1.6);
 }
 
+/* ---------------------------------------------------------------- what the data cannot tell */
+
+/* Fit params (with more [calibrate] text) to the torques T of seed 1; returns the calfit. */
+static calfit *fit_pair(const double *T, const char *name, const char *params, const char *more,
+                        loaded *L)
+{
+    char file[80], text[4096];
+    snprintf(file, sizeof file, "%s.txt", name);
+    write_dyno(file, T, DYNO_SIGMA, 1);
+    snprintf(text, sizeof text, "[calibrate]\nparams = %s\n%s", params, more);
+    char ini[80];
+    snprintf(ini, sizeof ini, "%s.ini", name);
+    write_dyno_case(ini, file, DYNO_INPUTS, DYNO_SIGMA, text);
+    load(ini, NULL, 0, L);
+    calfit *f;
+    td_error err;
+    const calfit_options o = {.jobs = 2};
+    assert_ok(calfit_create(L->cc, L->c, L->m, &o, &f, &err), &err);
+    assert_ok(calfit_run(f, NULL, &err), &err);
+    assert_true(calfit_result(f)->have_stats);
+    return f;
+}
+
+/* The one not-identifiable group of a result, with both parameters in it. */
+static const calib_dependency *only_dependency(const calib_result *r)
+{
+    assert_int_equal(r->n_unidentifiable, 1);
+    const calib_dependency *d = &r->dependencies[0];
+    assert_false(d->identifiable);
+    assert_int_equal(d->n_params, 2);
+    assert_true(d->involved[0] && d->involved[1]);
+    assert_int_equal(d->n_combinations, 1);
+    return d;
+}
+
+/* What could be wrong: a dependency missed (noise in the Jacobian hides it, or the analysis),
+ * or reported with the wrong combination.  friction.c4 and the valve spring force N_s only
+ * enter as their product in R5d (N_s nowhere else), so the data fix c4 N_s: to first order
+ * N_s dc4 + c4 dN_s, coefficients in the ratio N_s : c4 (300 : 1.768) — checked to 1 %, the
+ * linearisation over the Jacobian's 1 % steps.  c3 and c5 enter (R5c, R5e: both proportional
+ * to mu omega at every crank angle) as c5 + k c3, k the ratio of the two terms' torques per
+ * unit constant, computed here from two runs with c = e3 and c = e5: 0.1 %, since the
+ * shortcut's Jacobian is exact. */
+static void test_products_and_sums_not_identifiable(void **state)
+{
+    (void)state;
+    td_case *ec;
+    model *gm = engine("single_cylinder_di.ini", NULL, 0, &ec);
+    double T[NDYNO];
+    dyno_torques(gm, table1, T);
+    const double e3[6] = {0, 0, 1, 0, 0, 0}, e5[6] = {0, 0, 0, 0, 1, 0};
+    double T3[NDYNO], T5[NDYNO], T0[NDYNO];
+    const double zero[6] = {0};
+    dyno_torques(gm, e3, T3);
+    dyno_torques(gm, e5, T5);
+    dyno_torques(gm, zero, T0);
+    model_free(gm);
+    free(ec);
+    const double k = (T0[0] - T3[0]) / (T0[0] - T5[0]); /* friction torque per unit c3 / c5 */
+    loaded L;
+    calfit *f = fit_pair(T, "prod", "friction.c4 friction.valve_spring_N",
+                         "bounds.friction.c4 = 0.5 5\nscale.friction.c4 = log\n"
+                         "bounds.friction.valve_spring_N = 100 900\n"
+                         "scale.friction.valve_spring_N = log\n", &L);
+    const calib_result *r = calfit_result(f);
+    const calib_dependency *d = only_dependency(r);
+    const double ratio = d->combinations[0] / d->combinations[1];
+    print_message("c4 x N_s: %s (coefficients %.6g : %.6g; c4 N_s = %.6g, Table 1 %.6g)\n",
+                  d->text, d->combinations[0], d->combinations[1], r->x[0] * r->x[1],
+                  1.768 * 300);
+    assert_rel(ratio, r->x[1] / r->x[0], 0.01);
+    assert_rel(r->x[0] * r->x[1], 1.768 * 300, 0.05); /* what the data do determine */
+    assert_non_null(strstr(d->text, "friction.c4"));
+    assert_non_null(strstr(d->text, "friction.valve_spring_N"));
+    calfit_free(f);
+    unload(&L);
+    f = fit_pair(T, "sum", "friction.c3 friction.c5",
+                 "bounds.friction.c3 = 0 0.3\nbounds.friction.c5 = 0 10\n", &L);
+    r = calfit_result(f);
+    d = only_dependency(r);
+    print_message("c3, c5: %s (k from two runs %.6g)\n", d->text, k);
+    assert_true(d->zero); /* exactly collinear: a zero eigenvalue */
+    assert_rel(d->combinations[0] / d->combinations[1], k, 1e-3);
+    assert_rel(r->x[1] + k * r->x[0], table1[4] + k * table1[2], 0.02);
+    calfit_free(f);
+    unload(&L);
+}
+
+/* ---------------------------------------------------------------- bounds, seeds */
+
+/* Every evaluation's parameters, as the progress callback sees them. */
+typedef struct trail {
+    int n;
+    double x[2048][2];
+    double objective[2048];
+} trail;
+
+static td_status record_trail(void *ctx, const calib_progress *p, td_error *err)
+{
+    (void)err;
+    trail *t = ctx;
+    if (t->n < 2048) {
+        t->x[t->n][0] = p->x[0];
+        t->x[t->n][1] = p->x[1];
+        t->objective[t->n++] = p->objective;
+    }
+    return TD_OK;
+}
+
+/* Fit friction.c1 and c5 to seed 1's torques with the [calibrate] text more (and [friction]
+ * text fric for the start) on jobs threads, recording every evaluation. */
+static void fit_c1_c5(const double *T, const char *name, const char *fric, const char *more,
+                      int jobs, trail *tr, double *x, double *objective)
+{
+    char file[80], text[4096], ini[80];
+    snprintf(file, sizeof file, "%s.txt", name);
+    snprintf(ini, sizeof ini, "%s.ini", name);
+    write_dyno(file, T, DYNO_SIGMA, 1);
+    snprintf(text, sizeof text, "[friction]\n%s\n[calibrate]\nparams = friction.c1 friction.c5\n"
+                                "%s", fric, more);
+    write_dyno_case(ini, file, DYNO_INPUTS, DYNO_SIGMA, text);
+    loaded L;
+    load(ini, NULL, 0, &L);
+    calfit *f;
+    td_error err;
+    memset(tr, 0, sizeof *tr);
+    const calfit_options o = {.jobs = jobs, .progress = record_trail, .callback_ctx = tr};
+    assert_ok(calfit_create(L.cc, L.c, L.m, &o, &f, &err), &err);
+    assert_ok(calfit_run(f, NULL, &err), &err);
+    const calib_result *r = calfit_result(f);
+    x[0] = r->x[0];
+    x[1] = r->x[1];
+    *objective = r->objective;
+    if (!strstr(name, "bound")) {
+        calfit_free(f);
+        unload(&L);
+        return;
+    }
+    /* the bounds test: c1 ends at its lower bound (the truth, 25, lies below it) */
+    assert_int_equal(r->at_bound[0], -1);
+    assert_int_equal(r->at_bound[1], 0);
+    calfit_free(f);
+    unload(&L);
+}
+
+/* What could be wrong: an evaluation outside the box (NLopt's steps, the scattered starts), a
+ * start at a bound refused or stuck there, a bound that is not reported as reached.  The
+ * truth of c1 (25) lies below the box [30, 60], so the fit must end on its lower bound; c5
+ * starts on its lower bound (1) and must leave it (towards 2.149, less what c1 took). */
+static void test_bounds_respected_start_at_bound(void **state)
+{
+    (void)state;
+    td_case *ec;
+    model *gm = engine("single_cylinder_di.ini", NULL, 0, &ec);
+    double T[NDYNO];
+    dyno_torques(gm, table1, T);
+    model_free(gm);
+    free(ec);
+    static trail tr;
+    double x[2], obj;
+    fit_c1_c5(T, "bound", "c1 = 45\nc5 = 1", "bounds.friction.c1 = 30 60\n"
+              "bounds.friction.c5 = 1 4\nstarts = 3\nxtol_rel = 1e-6\n", 2, &tr, x, &obj);
+    assert_true(tr.n > 10);
+    for (int i = 0; i < tr.n; i++) {
+        assert_between(tr.x[i][0], 30, 60);
+        assert_between(tr.x[i][1], 1, 4);
+    }
+    assert_rel(x[0], 30, 1e-6);
+    assert_true(x[1] > 1.01); /* c5 takes up part of c1's excess: below 2.149, above 1 */
+}
+
+/* What could be wrong: a random stage that is not seeded (or seeded from the clock), results
+ * that depend on the number of threads (which job ran where, which thread's memo a warm start
+ * came from).  Two runs with seed 7 must make the same evaluations bit for bit, on one thread
+ * and on two; seed 8 must make others. */
+static void test_same_seed_same_result(void **state)
+{
+    (void)state;
+    td_case *ec;
+    model *gm = engine("single_cylinder_di.ini", NULL, 0, &ec);
+    double T[NDYNO];
+    dyno_torques(gm, table1, T);
+    model_free(gm);
+    free(ec);
+    static trail a, b, c, d;
+    double xa[2], xb[2], xc[2], xd[2], oa, ob, oc, od;
+    const char *more = "bounds.friction.c1 = 5 60\nbounds.friction.c5 = 0.5 6\n"
+                       "global = GN_CRS2_LM\nglobal_maxeval = 60\nmaxeval = 40\nseed = 7\n";
+    fit_c1_c5(T, "seed_a", "c1 = 40\nc5 = 4", more, 2, &a, xa, &oa);
+    fit_c1_c5(T, "seed_b", "c1 = 40\nc5 = 4", more, 2, &b, xb, &ob);
+    fit_c1_c5(T, "seed_c", "c1 = 40\nc5 = 4", more, 1, &c, xc, &oc);
+    char other[512];
+    snprintf(other, sizeof other, "%.*sseed = 8\n", (int)(strstr(more, "seed") - more), more);
+    fit_c1_c5(T, "seed_d", "c1 = 40\nc5 = 4", other, 2, &d, xd, &od);
+    assert_int_equal(a.n, b.n);
+    assert_int_equal(a.n, c.n);
+    assert_memory_equal(a.x, b.x, sizeof a.x[0] * (size_t)a.n);
+    assert_memory_equal(a.x, c.x, sizeof a.x[0] * (size_t)a.n);
+    assert_memory_equal(xa, xb, sizeof xa);
+    assert_memory_equal(xa, xc, sizeof xa);
+    assert_true(oa == ob && oa == oc);
+    int differ = 0;
+    for (int i = 1; i < a.n && i < d.n; i++)
+        differ |= a.x[i][0] != d.x[i][0] || a.x[i][1] != d.x[i][1];
+    assert_true(differ);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_shortcut_equals_full_run),
         cmocka_unit_test(test_friction_recovered_with_standard_errors),
+        cmocka_unit_test(test_products_and_sums_not_identifiable),
+        cmocka_unit_test(test_bounds_respected_start_at_bound),
+        cmocka_unit_test(test_same_seed_same_result),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
