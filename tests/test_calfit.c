@@ -664,6 +664,106 @@ static void test_same_seed_same_result(void **state)
     assert_true(differ);
 }
 
+/* ---------------------------------------------------------------- the governor */
+
+/* One MWM cylinder governed under a load step: the cylinder between fixed plenums, the
+ * crankshaft free (a sixth of the engine's inertia), the governor (R13) moving the pump rack,
+ * the load a sixth of the engine's; 10 % -> FINAL % in 0.3 s, 20 cycles, the paper's fixed
+ * steps (error-controlled steps can crawl through the states a governed search tries far from
+ * the optimum: the report names it). */
+static const char *const gov_engine =
+    "[engine]\ncylinders = 1\nfiring_order = 1\nairpath = plenum\n"
+    "[plenum]\nintake_pressure_bar = 1.6\nintake_temperature_K = 320\n"
+    "exhaust_pressure_bar = 1.5\nexhaust_temperature_K = 800\nexhaust_burned_fraction = 0.5\n"
+    "[crank]\ninertia_kgm2 = 2.6\n[load]\nfull_torque_Nm = 253\nstart_s = 0.05\n"
+    "ramp_s = 0.3\n[wall]\nmode = fixed\nT_K = 450\n[run]\ncycles = 20\n"
+    "[solver]\nscheme = fixed\n";
+
+/* The governor's a1, a2, a4 of the engine file and the a5 its speed match gives at 1180 rpm. */
+static const double gov_true[4] = {-0.244, -0.0413, -0.000262, NAN};
+
+/* What could be wrong: a transient measurement whose residuals are not aligned cycle by cycle,
+ * a governor constant whose effect the fit cannot see, standard errors out of scale.  The data
+ * are the model's speed and rack per cycle (sigma 1 rpm, 0.03 mm) of two load steps, made with
+ * the engine file's a1, a2, a4 (a3 = 0) and the a5 that holds 1180 rpm at 10 % load; the fit
+ * starts 10 % off in each and must end within two standard errors of every true value (and
+ * a1, a2: the governor's damping and stiffness, which the recovery's shape shows, within 10 %).
+ * a3 stays at 0: it multiplies z omega^2 and the speed moves by 3 % here, so its effect is
+ * a2's to within 6 % (fitted too, the two are reported strongly correlated). */
+static void test_governor_from_load_steps(void **state)
+{
+    (void)state;
+    char text[4096];
+    snprintf(text, sizeof text, "include = %s/cases/load_step_10_75.ini\n%s", root, gov_engine);
+    put_file("gov_engine.ini", text);
+    char path[600];
+    snprintf(path, sizeof path, "%s/gov_engine.ini", dir);
+    td_case *c = calloc(1, sizeof *c);
+    td_error err;
+    assert_ok(tdcase_load(path, NULL, 0, c, &err), &err);
+    model *m;
+    assert_ok(model_create(c, NULL, &m, &err), &err);
+    double a5 = NAN;
+    uint64_t s = 4242;
+    for (int step = 0; step < 2; step++) {
+        const char *sets[] = {step ? "load.final_pct=75" : "load.final_pct=50"};
+        model_run_opts ro = {.mode = MODEL_TRANSIENT, .sets = sets, .nsets = 1,
+                             .sim = {.keep_rows = 1}};
+        sim_result r;
+        assert_ok(model_run(m, &ro, &r, &err), &err);
+        a5 = r.summary.a5 / TD_MM;
+        size_t k = (size_t)snprintf(text, sizeof text, "cycle,speed_rpm,rack_mm\n");
+        for (int i = 0; i < r.nrows; i++)
+            k += (size_t)snprintf(text + k, sizeof text - k, "%d,%.6f,%.6f\n", r.rows[i].cycle,
+                                  r.rows[i].speed / TD_RPM + 1.0 * gauss(&s),
+                                  r.rows[i].rack / TD_MM + 0.03 * gauss(&s));
+        sim_result_free(&r);
+        put_file(step ? "step_75.csv" : "step_50.csv", text);
+    }
+    model_free(m);
+    free(c);
+    double truth[4];
+    memcpy(truth, gov_true, sizeof truth);
+    truth[3] = a5;
+    snprintf(text, sizeof text,
+             "include = gov_engine.ini\n[governor]\nmatch_speed = false\n"
+             "a1_per_rad = %.8g\na2_per_rad2 = %.8g\na3_s2_per_rad4 = 0\n"
+             "a4_mm_s2_per_rad4 = %.8g\na5_mm_per_rad2 = %.8g\n"
+             "[measurement.step_50]\nfile = step_50.csv\nkind = cycles\nset = load.final_pct=50\n"
+             "sigma.speed_rpm = 1\nsigma.rack_mm = 0.03\n"
+             "[measurement.step_75]\nfile = step_75.csv\nkind = cycles\nset = load.final_pct=75\n"
+             "sigma.speed_rpm = 1\nsigma.rack_mm = 0.03\n"
+             "[calibrate]\nparams = governor.a1_per_rad governor.a2_per_rad2 "
+             "governor.a4_mm_s2_per_rad4 governor.a5_mm_per_rad2\n"
+             "bounds.governor.a1_per_rad = -0.5 -0.12\nbounds.governor.a2_per_rad2 = -0.07 -0.02\n"
+             "bounds.governor.a4_mm_s2_per_rad4 = -0.0004 -0.00018\n"
+             "bounds.governor.a5_mm_per_rad2 = 2.5 6.5\nmaxeval = 300\n",
+             1.1 * truth[0], 0.9 * truth[1], 0.9 * truth[2], 1.1 * truth[3]);
+    put_file("gov.ini", text);
+    loaded L;
+    load("gov.ini", NULL, 0, &L);
+    calfit *f;
+    const calfit_options o = {.jobs = 2};
+    assert_ok(calfit_create(L.cc, L.c, L.m, &o, &f, &err), &err);
+    assert_ok(calfit_run(f, NULL, &err), &err);
+    const calib_result *r = calfit_result(f);
+    assert_true(r->have_stats);
+    for (int j = 0; j < 4; j++) {
+        print_message("%s = %.6g +- %.3g (true %.6g)\n", calfit_param(f, (size_t)j)->name,
+                      r->x[j], r->std_error[j], truth[j]);
+        if (!(fabs(r->x[j] - truth[j]) <= 2 * r->std_error[j]))
+            fail_msg("%s = %.6g +- %.3g, true %.6g", calfit_param(f, (size_t)j)->name, r->x[j],
+                     r->std_error[j], truth[j]);
+    }
+    assert_rel(r->x[0], truth[0], 0.1);
+    assert_rel(r->x[1], truth[1], 0.1);
+    print_message("chi2/dof %.3f over %zu values, %d evaluations\n", r->chi2 / r->dof, r->m,
+                  r->evaluations);
+    assert_between(r->chi2 / r->dof, 0.6, 1.5); /* 76 dof: 1 +- 0.16 */
+    calfit_free(f);
+    unload(&L);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -672,6 +772,7 @@ int main(void)
         cmocka_unit_test(test_products_and_sums_not_identifiable),
         cmocka_unit_test(test_bounds_respected_start_at_bound),
         cmocka_unit_test(test_same_seed_same_result),
+        cmocka_unit_test(test_governor_from_load_steps),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
