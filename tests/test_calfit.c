@@ -764,6 +764,156 @@ static void test_governor_from_load_steps(void **state)
     unload(&L);
 }
 
+/* ---------------------------------------------------------------- combustion from traces */
+
+typedef struct trace_obs {
+    double theta[4096], p[4096];
+    int n, row;
+    double ptheta[4096], pp[4096];
+    int pn;
+} trace_obs;
+
+/* Keep the samples of the last row (and the row before: a run may end just after one). */
+static td_status on_sample(void *ctx, const record_sample *s, td_error *err)
+{
+    (void)err;
+    trace_obs *o = ctx;
+    if (s->cycle != o->row) {
+        memcpy(o->ptheta, o->theta, sizeof o->theta);
+        memcpy(o->pp, o->p, sizeof o->p);
+        o->pn = o->n;
+        o->n = 0;
+        o->row = s->cycle;
+    }
+    if (o->n < 4096) {
+        o->theta[o->n] = engine_local_angle(s->m, 0, s->phi);
+        o->p[o->n++] = s->ws->co[0].p_mc;
+    }
+    return TD_OK;
+}
+
+/* The DI cylinder's pressure at 0.5 deg at an operating point, written as an indicating system
+ * would (-360 .. 359.5 deg, bar, one column: the mean of its cycles) with noise of sigma. */
+static void write_trace(const model *m, const char *name, const char *const *sets, size_t n,
+                        double sigma, uint64_t seed)
+{
+    static trace_obs o;
+    o.row = -1;
+    o.n = o.pn = 0;
+    const char *all[8];
+    for (size_t i = 0; i < n; i++)
+        all[i] = sets[i];
+    all[n] = "run.trace_step_deg=0.5";
+    const record_observer obs = {.ctx = &o, .sample = on_sample};
+    model_run_opts ro = {.mode = MODEL_TRANSIENT, .sets = all, .nsets = n + 1,
+                         .sim = {.traces = 1, .observer = &obs}};
+    sim_result r;
+    td_error err;
+    assert_ok(model_run(m, &ro, &r, &err), &err);
+    sim_result_free(&r);
+    if (o.n != 1440) {
+        memcpy(o.theta, o.ptheta, sizeof o.theta);
+        memcpy(o.p, o.pp, sizeof o.p);
+        o.n = o.pn;
+    }
+    assert_int_equal(o.n, 1440);
+    static char text[1440 * 32];
+    size_t k = (size_t)snprintf(text, sizeof text, "deg p\n");
+    uint64_t s = seed;
+    for (int i = 0; i < 1440; i++) {
+        const double want = (i * 0.5 - 360) * TD_DEG;
+        int best = 0;
+        for (int j = 0; j < o.n; j++) {
+            double d = o.theta[j] - want;
+            d -= TD_4PI * floor(d / TD_4PI + 0.5);
+            if (fabs(d) < 1e-6)
+                best = j;
+        }
+        k += (size_t)snprintf(text + k, sizeof text - k, "%.1f %.6f\n", i * 0.5 - 360,
+                              o.p[best] / TD_BAR + sigma * gauss(&s));
+    }
+    put_file(name, text);
+}
+
+/* What could be wrong: the trace's residuals compared on a shifted grid or in another order
+ * from one evaluation to the next, a combustion constant that never reaches the chamber, a
+ * heat-transfer constant confounded with the combustion ones.  The data are the DI cylinder's
+ * pressure at three operating points made with the engine file's K1, K2, activation temperature
+ * and Annand's a, with 0.05 bar of noise per sample; the fit starts 15-25 % off and must end
+ * within two standard errors of each (a 95 % event per parameter: the noise seed is fixed, so
+ * the outcome is too), and within 2 % (the activation temperature sets the ignition delay, K1
+ * and K2 the burn rate, a the heat loss of compression and expansion: each moves its own part
+ * of the trace). */
+static void test_combustion_from_traces(void **state)
+{
+    (void)state;
+    /* four cycles from the first guess, the data's and the model's alike: a fixed number, so
+     * that the trace is a smooth function of the constants (until_periodic stops after a
+     * number of cycles that jumps with them, and the last cycle with it, by ~1e-5) */
+    const char *four[] = {"run.until_periodic=false", "run.cycles=4"};
+    td_case *ec;
+    model *gm = engine("single_cylinder_di.ini", four, 2, &ec);
+    static const char *const pts[3][2] = {
+        {"operating.speed_rpm=1500", "injection.mass_mg=210"},
+        {"operating.speed_rpm=1200", "injection.mass_mg=140"},
+        {"operating.speed_rpm=950", "injection.mass_mg=80"}};
+    char text[8192];
+    size_t k = (size_t)snprintf(text, sizeof text,
+                                "include = %s/cases/single_cylinder_di.ini\n"
+                                "[combustion]\nk1 = 0.0096\nk2 = 850000\nact_K = 6600\n"
+                                "[heat_transfer]\nannand_a_main = 0.5\n"
+                                "[run]\nuntil_periodic = false\ncycles = 4\n", root);
+    for (int i = 0; i < 3; i++) {
+        char name[32];
+        snprintf(name, sizeof name, "trace_%d.txt", i + 1);
+        write_trace(gm, name, pts[i], 2, 0.05, 1001 + (uint64_t)i);
+        k += (size_t)snprintf(text + k, sizeof text - k,
+                              "[measurement.t%d]\nfile = %s\nkind = trace\npegging = none\n"
+                              "tdc_shift_deg = 0\nsigma.p_bar = 0.05\nset = %s; %s\n",
+                              i + 1, name, pts[i][0], pts[i][1]);
+    }
+    model_free(gm);
+    free(ec);
+    snprintf(text + k, sizeof text - k,
+             "[calibrate]\nparams = combustion.k1 combustion.k2 combustion.act_K "
+             "heat_transfer.annand_a_main\n"
+             "bounds.combustion.k1 = 0.002 0.03\nscale.combustion.k1 = log\n"
+             "bounds.combustion.k2 = 2e5 5e6\nscale.combustion.k2 = log\n"
+             "bounds.combustion.act_K = 5000 11000\nbounds.heat_transfer.annand_a_main = 0.2 0.9\n");
+    put_file("traces.ini", text);
+    loaded L;
+    load("traces.ini", NULL, 0, &L);
+    calfit *f;
+    td_error err;
+    const calfit_options o = {.jobs = 2};
+    assert_ok(calfit_create(L.cc, L.c, L.m, &o, &f, &err), &err);
+    assert_int_equal(calfit_residual_count(f), 3 * 1440);
+    assert_ok(calfit_run(f, NULL, &err), &err);
+    const calib_result *r = calfit_result(f);
+    assert_true(r->have_stats);
+    const double truth[4] = {0.008, 1e6, 7800, 0.4};
+    for (int j = 0; j < 4; j++)
+        print_message("%s = %.6g +- %.3g (true %.6g)\n", calfit_param(f, (size_t)j)->name,
+                      r->x[j], r->std_error[j], truth[j]);
+    print_message("chi2/dof %.3f, %d evaluations\n", r->chi2 / r->dof, r->evaluations);
+    for (int j = 0; j < 4; j++) {
+        if (!(fabs(r->x[j] - truth[j]) <= 2 * r->std_error[j]))
+            fail_msg("%s = %.6g +- %.3g, true %.6g", calfit_param(f, (size_t)j)->name, r->x[j],
+                     r->std_error[j], truth[j]);
+        assert_rel(r->x[j], truth[j], 0.02);
+    }
+    /* the minimum lies below the truth by chi^2 with 4 degrees of freedom: 13.3 or less in 99
+     * % of noise draws (a fit that stopped short, or residuals out of step, would not) */
+    cmp_result rt;
+    assert_ok(calfit_compare(f, truth, &rt, &err), &err);
+    print_message("chi2 at the truth %.6g, at the fit %.6g\n", rt.chi2, r->chi2);
+    assert_between(rt.chi2 - r->chi2, 0, 13.3);
+    cmp_result_free(&rt);
+    assert_between(r->chi2 / r->dof, 0.85, 1.15); /* 4316 dof: 1 +- 0.02 */
+    calfit_free(f);
+    unload(&L);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -773,6 +923,7 @@ int main(void)
         cmocka_unit_test(test_bounds_respected_start_at_bound),
         cmocka_unit_test(test_same_seed_same_result),
         cmocka_unit_test(test_governor_from_load_steps),
+        cmocka_unit_test(test_combustion_from_traces),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
