@@ -26,8 +26,9 @@
  * unknown key, a key that is not a real number (an integer, a switch, a text), a key given
  * twice, bounds that are not two numbers in order or lie outside the registry's range, a start
  * outside the bounds, a log scale over bounds that are not positive, an unknown algorithm (with
- * the close names), bounds or a scale for a key that is not fitted, a measurement that is not in
- * the case, no measured value with a sigma.
+ * the close names), bounds or a scale for a key that is not registered (one that is registered
+ * but not fitted is left alone: an included case's [calibrate] may name it), a measurement that
+ * is not in the case, no measured value with a sigma.
  *
  * Invariant: a calfit is used by one thread at a time; several calfits (with their own
  * comparisons) may share a model handle and run on several threads at once.

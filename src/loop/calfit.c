@@ -459,6 +459,8 @@ static td_status build_params(calfit *f, const calfit_case *cc, const struct cfg
     if (f->n == 0)
         return td_fail(err, TD_ERR_INPUT, "%s: names nothing to fit (params = KEY KEY ...: "
                        "see tdsim help calibrate)", at);
+    /* an entry for a key that is not fitted: a typo, unless it names a registered key (a
+     * [calibrate] of an included case, whose params this one replaced) */
     const param_text_map *maps[2] = {&cc->cal.bounds, &cc->cal.scale};
     const char *mapname[2] = {"bounds", "scale"};
     for (int k = 0; k < 2; k++)
@@ -466,12 +468,16 @@ static td_status build_params(calfit *f, const calfit_case *cc, const struct cfg
             int fitted = 0;
             for (size_t j = 0; j < f->n; j++)
                 fitted |= strcmp(f->name[j], maps[k]->name[e]) == 0;
-            if (!fitted && !o->without_case_params) {
+            param_binding eb;
+            int cyl;
+            const int known = param_resolve(cc, reg.b, reg.n, maps[k]->name[e], &eb, &cyl, NULL,
+                                            0) != NULL;
+            if (!fitted && !known) {
                 char key[PARAM_NAME_MAX + 8], bat[PARAM_STR_MAX + 64];
                 snprintf(key, sizeof key, "%s.%s", mapname[k], maps[k]->name[e]);
                 where(origins, key, bat, sizeof bat);
-                return td_fail(err, TD_ERR_INPUT, "%s: %s is not among the fitted params (%s)",
-                               bat, maps[k]->name[e], cc->cal.params);
+                return td_fail(err, TD_ERR_INPUT, "%s: %s is not a registered key (the fitted "
+                               "params: %s)", bat, maps[k]->name[e], cc->cal.params);
             }
         }
     return TD_OK;
