@@ -8,6 +8,8 @@
 #                   a sweep on 1 and 2 threads, memory
 #   make bench-compare  tdsim compare on a trace of 60 cycles x 3600 samples: the time to read,
 #                   process and write the report beyond the model runs (target < 1 s)
+#   make bench-calibrate  the three calibrations of the shipped test-bed data (friction,
+#                   governor, combustion): times and evaluations (scripts/bench_calibrate.sh)
 #   make deps       install the Debian packages tdsim needs (when missing)
 #   make fuzz       build the AFL++ harness of the input readers (build/fuzz/tdfuzz-afl); runs nothing
 #   make fuzz-run   a time-limited afl-fuzz campaign: FUZZ_READER=cfg|csv|compressor|turbine|nasa7
@@ -55,7 +57,7 @@ TEST_BIN := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 TEST_COMMON_SRC := $(wildcard tests/support/*.c)
 TEST_COMMON_OBJ := $(patsubst tests/%.c,$(BUILD)/tobj/%.o,$(TEST_COMMON_SRC))
 
-.PHONY: all check run bench bench-compare deps clean fuzz fuzz-run readme-figures
+.PHONY: all check run bench bench-compare bench-calibrate deps clean fuzz fuzz-run readme-figures
 .SECONDARY:
 all: $(BUILD)/tdsim
 
@@ -140,6 +142,9 @@ readme-figures: build/tdsim build/libtdsim.a
 
 bench-compare: $(BUILD)/tdsim
 	TDSIM_BIN=$(BUILD)/tdsim sh scripts/bench_compare.sh
+
+bench-calibrate: $(BUILD)/tdsim
+	TDSIM_BIN=$(BUILD)/tdsim sh scripts/bench_calibrate.sh
 
 deps:
 	sh scripts/install_deps.sh
