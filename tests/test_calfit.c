@@ -221,7 +221,7 @@ static int teardown(void **state)
 {
     (void)state;
     char cmd[128];
-    snprintf(cmd, sizeof cmd, getenv("KEEP") ? "true %s" : "rm -rf '%s'", dir);
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     return system(cmd) == 0 ? 0 : -1;
 }
 

@@ -8,7 +8,8 @@
  *    objective history.csv records for it.
  *  - Each kind of bad input exits 2 naming FILE:LINE of the [calibrate] key: an unknown key, a
  *    key that is not a number, bounds outside the registry's range, a start outside the bounds,
- *    an unknown algorithm, bounds that are not two numbers, a scale for a key not fitted.
+ *    an unknown algorithm, bounds that are not two numbers, a scale for a key that does not
+ *    exist, a key named twice, an unknown measurement.
  *  - SIGINT (sent by the test once history.csv has rows) stops it with exit 130, leaving a
  *    calibrated.ini that runs and holds the best row of history.csv; --resume continues to the
  *    optimum an uninterrupted run reaches.
@@ -331,12 +332,17 @@ static void test_bad_input_exits_2(void **state)
                  "algorithm", "unknown NLopt algorithm 'LN_BOBYQUA'");
     expect_exit2("b6.ini", "params = friction.c1\nbounds.friction.c1 = 10\n",
                  "bounds.friction.c1", "bounds.friction.c1", "must be two numbers LOWER UPPER");
-    expect_exit2("b7.ini", "params = friction.c1\nscale.friction.c2 = log\n",
-                 "scale.friction.c2", "scale.friction.c2", "is not among the fitted params");
+    expect_exit2("b7.ini", "params = friction.c1\nscale.friction.c7 = log\n",
+                 "scale.friction.c7", "scale.friction.c7", "friction.c7 is not a registered key");
     expect_exit2("b8.ini", "params = friction.c1 friction.c1\n", "params", "params",
                  "is named twice");
     expect_exit2("b9.ini", "params = friction.c1\nmeasurements = dyno nope\n", "measurements",
                  "measurements", "'nope' is not a measurement of the case");
+    /* a named text entry longer than its 255 characters (the reader's own message) */
+    char longb[400];
+    snprintf(longb, sizeof longb, "params = friction.c1\nbounds.friction.c1 = 10 %0300d\n", 6);
+    expect_exit2("b10.ini", longb, "bounds.friction.c1", "bounds.friction.c1",
+                 "is too long (303 characters, at most 255)");
     assert_false(exists("bad", "history.csv")); /* nothing ran */
 }
 

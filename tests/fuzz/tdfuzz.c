@@ -15,6 +15,7 @@
  * bytes (file content quoted in messages must be escaped); a failing cfg_load hands back no
  * cfg object.  A broken invariant aborts, which afl-fuzz records as a crash.
  */
+#include "tdsim/calfit.h"
 #include "tdsim/cfg.h"
 #include "tdsim/csv.h"
 #include "tdsim/error.h"
@@ -69,8 +70,8 @@ static int run_reader(const char *reader, const char *path)
     td_status st;
     if (strcmp(reader, "cfg") == 0) {
         param_registry reg;
-        meas_case_registry(&reg); /* every section a case file may have */
-        meas_case *P = calloc(1, sizeof *P);
+        calfit_case_registry(&reg); /* every section a case file may have */
+        calfit_case *P = calloc(1, sizeof *P);
         if (!P)
             return 0;
         cfg *c = (cfg *)P; /* cfg_load must reset it */
