@@ -21,6 +21,7 @@ CLAIMS below): then the text must be revisited, not just the numbers.
 
 Outputs go to build/readme-figures/.  `--reuse` (for working on this script) skips a command
 whose outputs are already there; its timings are then as old as those outputs.
+`--only=calibration` runs only the calibration walk and rewrites only its figures.
 Standard library only (python3 from Debian).
 """
 
@@ -46,6 +47,9 @@ FULL_LOAD = "cases/full_load_curve.ini"
 AFR_STOICH = 14.98  # C12H26 + 18.5 (O2 + 3.76 N2), as in tests/test_studies.c
 
 REUSE = "--reuse" in sys.argv[1:]
+# --only=calibration: run only the calibration walk and rewrite only its blocks (the others and
+# their timings stay as they are)
+ONLY = [a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("--only=")]
 
 
 class Missing(Exception):
@@ -378,6 +382,9 @@ def run_all():
 
     # the library example of the README, compiled against build/libtdsim.a and run
     R["library"] = library_example()
+
+    # the calibration walk (cases/calibrate_*.ini and the README's chained case)
+    R["calibration"] = calibration_runs()
 
     # timings last, on an otherwise idle script: make bench three times (best and range), the
     # memory at 100 and 1000 cycles, the single cylinder, the test suite
@@ -1009,6 +1016,11 @@ def figures(R, eng, cyl, summ):
     B["library_output"] = "\n".join([
         "*Its output, by `make readme-figures` (%s), which compiles it with the project's flags:*"
         % now, "", "```", lib["out"].rstrip("\n"), "```"])
+
+    # -------------------------------------------------------------- calibration
+    cb, cf = calibration_blocks(R["calibration"], C, measured)
+    B.update(cb)
+    F.update(cf)
     return B, F, C
 
 
@@ -1188,6 +1200,142 @@ def findings(S, computed, C):
     return block, inline
 
 
+# ------------------------------------------------------------------------------ calibration
+
+
+def example_block(name):
+    """The text of the README's fenced block between <!-- example:NAME begin/end -->."""
+    with open(README) as fh:
+        text = fh.read()
+    m = re.search(r"<!-- example:%s begin -->\s*```\w*\n(.*?)```\s*<!-- example:%s end -->"
+                  % (name, name), text, re.S)
+    if not m:
+        raise Missing("README.md: no block between <!-- example:%s begin/end -->" % name)
+    return m.group(1)
+
+
+def calibration_runs():
+    """The walk of "Calibrating against test-bed data": combustion from the traces, the README's
+    chained case (friction on top), the comparison of the calibrated engine."""
+    base = os.path.join(OUT, "calibrate_combustion")
+    comb = os.path.join(base, "calibrate")
+    eng = os.path.join(OUT, "calibrate_engine", "calibrate")
+    os.makedirs(base, exist_ok=True)
+    c_out, _, c_wall, _ = tdsim(["calibrate", "cases/calibrate_combustion.ini", "--out", comb,
+                                 "-j", "2", "--no-plots", "--quiet"], "calibrate_combustion",
+                                [os.path.join(comb, "parameters.csv")])
+    with open(os.path.join(base, "engine.ini"), "w") as fh:
+        fh.write(example_block("calibrate_engine"))
+    e_out, _, e_wall, _ = tdsim(["calibrate", os.path.join(base, "engine.ini"), "--out", eng,
+                                 "-j", "2", "--no-plots", "--quiet"], "calibrate_engine",
+                                [os.path.join(eng, "parameters.csv")])
+    a_out, _, _, _ = tdsim(["compare", os.path.join(eng, "calibrated.ini"), "--out",
+                            os.path.join(OUT, "calibrate_engine", "compare"), "--no-plots",
+                            "--quiet"], "calibrate_after")
+    b_out, _, _, _ = tdsim(["compare", "cases/compare_testbed.ini", "--out",
+                            os.path.join(OUT, "calibrate_engine", "compare_before"),
+                            "--no-plots", "--quiet"], "calibrate_before")
+    t_sets = [a for k, v in sorted(testbed_truth().items()) for a in ("--set", "%s=%r" % (k, v))]
+    t_out, _, _, _ = tdsim(["compare", "cases/compare_testbed.ini", "--out",
+                            os.path.join(OUT, "calibrate_engine", "compare_truth"), "--no-plots",
+                            "--quiet"] + t_sets, "calibrate_truth")
+    return {"comb_out": c_out, "eng_out": e_out, "after": a_out, "before": b_out, "truth": t_out,
+            "comb": read_csv(os.path.join(comb, "parameters.csv")),
+            "eng": read_csv(os.path.join(eng, "parameters.csv")),
+            "comb_corr": read_csv(os.path.join(comb, "correlation.csv")),
+            "eng_corr": read_csv(os.path.join(eng, "correlation.csv")),
+            "walls": (c_wall, e_wall)}
+
+
+def testbed_truth():
+    """The true constants of the engine on the test bed: scripts/gen_testbed.py's TRUE."""
+    with open("scripts/gen_testbed.py") as fh:
+        text = fh.read()
+    m = re.search(r"^TRUE = \[(.*?)^\]", text, re.S | re.M)
+    if not m:
+        raise Missing("scripts/gen_testbed.py: no TRUE = [...]")
+    return {k: float(v) for k, v in re.findall(r'"([\w.]+)=([-\d.eE+]+)"', m.group(1))}
+
+
+def chi2_dof(out, what):
+    m = re.search(r"chi2/dof ([\d.]+)", out)
+    if not m:
+        raise Missing("%s: no chi2/dof in its output" % what)
+    return float(m.group(1))
+
+
+def calibration_blocks(K, C, measured):
+    """The blocks and inline figures of "Calibrating against test-bed data", and the claims its
+    text makes."""
+    B, F = {}, {}
+    for name, key in (("calibrate_combustion", "comb_out"), ("calibrate_engine", "eng_out")):
+        B[name] = "\n".join([measured(), "", "```", K[key].rstrip("\n"), "```"])
+    truth = testbed_truth()
+    rows, within = [], []
+    for part in ("comb", "eng"):
+        for r in K[part]:
+            key = r["name"]
+            x, se = num(r, "fitted", key), num(r, "std_error", key)
+            start = num(r, "initial", key)
+            t = truth.get(key, start)  # a constant the test bed did not change
+            z = (x - t) / se if se > 0 else float("inf")
+            within.append((key, abs(z) <= 2))
+            rows.append(["`%s`" % key, sig(start, 4), sig(t, 4),
+                         "%s ± %s" % (sig(x, 4), sig(se, 2)), "%+.1f" % z])
+    after = K["after"].splitlines()[0]
+    before = K["before"].splitlines()[0]
+    cb, ca = chi2_dof(before, "compare (engine file)"), chi2_dof(after, "compare (calibrated)")
+
+    def strongest(corr):
+        best = (0.0, "", "")
+        for r in corr:
+            for k, v in r.items():
+                if k != "name" and k != r["name"] and abs(float(v)) > abs(best[0]):
+                    best = (float(v), r["name"], k)
+        return best
+
+    kc, ke = strongest(K["comb_corr"]), strongest(K["eng_corr"])
+    B["calibrate_after"] = "\n".join([
+        measured(), "",
+        "`tdsim compare out/calibrate_engine/calibrate/calibrated.ini`: χ²/dof %s over every "
+        "measurement (the engine file: %s):" % (f(ca), f(cb)), "",
+        "```", after, "```", "",
+        "The constants against the test bed's (`scripts/gen_testbed.py`; a constant it did not "
+        "change is the engine file's), with the standard errors of the fits and the distance "
+        "in standard errors:", "",
+        table(["key", "engine file (start)", "test bed", "fitted ± s.e.", "(fitted − test bed) / "
+               "s.e."], rows), "",
+        "The strongest correlations: %s and %s %s (traces), %s and %s %s (points)."
+        % ("`%s`" % kc[1], "`%s`" % kc[2], f(kc[0], 3), "`%s`" % ke[1], "`%s`" % ke[2],
+           f(ke[0], 3))])
+    F["cal_chi_before"] = f(cb, 1)
+    F["cal_chi_truth"] = f(chi2_dof(K["truth"].splitlines()[0], "compare (test bed's constants)"), 2)
+    m = re.search(r"\((\d+) flat directions", K["eng_out"])
+    if not m:
+        raise Missing("calibrate engine: no '(N flat directions' in its output")
+    F["cal_friction_flat"] = {"1": "one", "2": "two", "3": "three", "4": "four", "5": "five"}.get(
+        m.group(1), m.group(1))
+    F["cal_chi_after"] = f(ca, 2)
+    F["cal_kact_r"] = f(kc[0], 3)
+    worst_friction = max(abs((num(r, "fitted", r["name"]) - truth.get(r["name"], num(
+        r, "initial", r["name"]))) / num(r, "std_error", r["name"])) for r in K["eng"])
+    F["cal_friction_worst_z"] = f(worst_friction, 1)
+    C.append(("calibration: the strongest correlation of the traces' fit is K2 with the "
+              "activation temperature", {kc[1], kc[2]} == {"combustion.k2", "combustion.act_K"}))
+    C.append(("calibration: every friction constant lies within one standard error of the test "
+              "bed's", worst_friction <= 1))
+    # what the text says about these figures
+    C.append(("calibration: the traces' fit leaves chi2/dof below 1",
+              chi2_dof(K["comb_out"], "calibrate combustion") < 1))
+    C.append(("calibration: the shipped engine's friction fit used no friction shortcut",
+              re.search(r"by the friction shortcut 0 ", K["eng_out"]) is not None))
+    C.append(("calibration: the calibrated engine's chi2/dof is below the engine file's", ca < cb))
+    C.append(("calibration: some constant departs from the test bed's by more than 2 standard "
+              "errors (the text says the errors measure noise only)",
+              not all(ok for _, ok in within)))
+    return B, F
+
+
 # ------------------------------------------------------------------------------ the README
 
 # (names are lower case: the README's prose can show the markers with NAME)
@@ -1248,10 +1396,50 @@ def rewrite(texts, blocks, inline):
     return out
 
 
+def only_calibration():
+    """--only=calibration: the walk's blocks alone, the rest of the README untouched."""
+    os.makedirs(OUT, exist_ok=True)
+    cpu, cores = machine()
+    load = load_average()
+    date = datetime.date.today().isoformat()
+    rev = commit()
+    measured = lambda extra="": ("*Run by `make readme-figures` on %s, %d cores, %s (tdsim %s; "
+                                 "load average %.1f)%s.*" % (cpu, cores, date, rev, load, extra))
+    C = []
+    blocks, inline = calibration_blocks(calibration_runs(), C, measured)
+    false = [c for c, ok in C if not ok]
+    if false:
+        raise Missing("statements of the README's text are no longer true; revise the text:\n  "
+                      + "\n  ".join(false))
+    with open(README) as fh:
+        text = fh.read()
+
+    def sub(m):
+        return m.group(1) + wrap(blocks[m.group(2)]).rstrip("\n") + "\n" + m.group(4) \
+            if m.group(2) in blocks else m.group(0)
+    new = BLOCK.sub(sub, text)
+    new = INLINE.sub(lambda m: m.group(1) + inline[m.group(2)] + m.group(4)
+                     if m.group(2) in inline else m.group(0), new)
+    if new != text:
+        with open(README + ".tmp", "w") as fh:
+            fh.write(new)
+        os.replace(README + ".tmp", README)
+    print("readme_figures: %s: %d calibration blocks, %d inline figures" % (README, len(blocks),
+                                                                         len(inline)))
+
+
 def main():
     os.chdir(ROOT)
     if not os.access(TDSIM, os.X_OK) or not os.path.exists("build/libtdsim.a"):
         die("build/tdsim and build/libtdsim.a are needed: run `make readme-figures`")
+    if ONLY:
+        if ONLY != ["calibration"]:
+            die("--only: only --only=calibration is known")
+        try:
+            only_calibration()
+        except Missing as e:
+            die(str(e))
+        return
     try:
         R = run_all()
         eng, cyl, summ = columns_of_record_c()
