@@ -312,6 +312,14 @@ static void expect_exit2(const char *name, const char *calib, const char *at, co
     if (r.rc != 2 || !strstr(r.err, where) || !strstr(r.err, want))
         fail_msg("%s: exit %d, expected 2 with\n  %s ... %s\ngot\n  %s", name, r.rc, where, want,
                  r.err);
+    /* tdsim check finds it too: none of these needs the model */
+    char cas[512];
+    snprintf(cas, sizeof cas, "%s/%s", dir, name);
+    const char *argv[] = {"tdsim", "check", cas};
+    cli_res c;
+    run(&c, 3, argv);
+    if (c.rc != 2 || !strstr(c.err, where))
+        fail_msg("tdsim check %s: exit %d: %s", name, c.rc, c.err);
 }
 
 /* What could be wrong: a bad key that only fails when NLopt first tries it (after the model

@@ -106,6 +106,11 @@ typedef struct calfit calfit; /* opaque: the problem, its comparison, memos and 
 td_status calfit_create(const calfit_case *cc, const struct cfg *origins, const model *m,
                         const calfit_options *o, calfit **out, td_error *err);
 
+/* The checks of calfit_create that need no model run (the keys, bounds, scales, starts given
+ * as numbers, the algorithms, the measurements named), for tdsim check; TD_OK for a case
+ * whose [calibrate] names no params. */
+td_status calfit_check(const calfit_case *cc, const struct cfg *origins, td_error *err);
+
 void calfit_free(calfit *f);
 
 /* The parameters (name, unit, bounds, start, scale, the registry's range). */

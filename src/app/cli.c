@@ -207,8 +207,8 @@ static const char *const usage_check =
     "running it: every section and key, every value and its range, required keys, the cross-key\n"
     "checks, per-cylinder keys against engine.cylinders, the thermodynamic data file\n"
     "(thermo.nasa7_file) and, with engine.airpath = turbocharged, the compressor and turbine\n"
-    "maps, and the files of its measurements.  Prints 'ok: CASE (N keys set, M cylinders)' and\n"
-    "exits 0, or prints the first problem\n"
+    "maps, the files of its measurements and its [calibrate] section (what needs no model run).\n"
+    "Prints 'ok: CASE (N keys set, M cylinders)' and exits 0, or prints the first problem\n"
     "(FILE:LINE: section.key: what is wrong) and exits 2.  The variants of a [sweep] section are\n"
     "checked when the sweep runs.\n"
     "\n"
@@ -1213,6 +1213,8 @@ static int cmd_check(const cli_args *a, FILE *out, FILE *err)
     model_free(m);
     if (!st && sweep_defined(&P->sweep))
         st = sweep_check(P, c, &nvar, &e);
+    if (!st) /* the [calibrate] section, as tdsim calibrate checks it before it runs */
+        st = calfit_check((const calfit_case *)P, c, &e);
     if (st) {
         fprintf(err, "tdsim: %s\n", e.msg);
         rc = td_status_exit_code(st);

@@ -864,6 +864,25 @@ td_status calfit_create(const calfit_case *cc, const struct cfg *origins, const 
     return TD_OK;
 }
 
+td_status calfit_check(const calfit_case *cc, const struct cfg *origins, td_error *err)
+{
+    if (!cc->cal.params[0])
+        return TD_OK;
+    calfit *f = calloc(1, sizeof *f);
+    if (!f)
+        return td_fail(err, TD_ERR_NOMEM, "out of memory");
+    const calfit_options none = {0};
+    f->nworkers = 1;
+    td_status st = build_params(f, cc, origins, &none, err);
+    if (!st)
+        st = select_measurements(f, cc, origins, err);
+    if (!st)
+        st = make_options(f, cc, origins, err);
+    free(f->mc);
+    free(f);
+    return st;
+}
+
 void calfit_free(calfit *f)
 {
     if (!f)
