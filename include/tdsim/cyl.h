@@ -4,15 +4,28 @@
  * V_c = V_d/(CR - 1) the whole clearance; DI: V_pc = 0, no throat.  Flows: intake valve
  * (intake manifold <-> main chamber), exhaust valve (main chamber <-> exhaust manifold),
  * throat (main chamber <-> prechamber), all compressible orifices with reverse flow (flow_).
- * Each chamber: the open-system balance of vol_, Annand heat loss (ht_), and its own
- * Whitehouse-Way combustion (comb_): fuel supplied to the chamber this cycle Mi, unprepared
- * fuel U, prepared unburned fuel X, with P = K1 Mi^(1-x) U^x po^y and R = K2 ... X.  The fuel is
- * injected (inj_) into the prechamber (IDI) or the main chamber (DI).  Unprepared and prepared
+ * Each chamber: the open-system balance of vol_, Annand heat loss (ht_), and its combustion
+ * (comb_): fuel supplied to the chamber this cycle Mi, unprepared fuel U, prepared unburned fuel
+ * X; where the fuel is injected Whitehouse-Way, P = K1 Mi^(1-x) U^x po^y and R = K2 ... X; in the
+ * IDI main chamber the burning throat jet, P = w_mix U and R = w_mix min(X, m_O2/s) (comb.h); of
+ * the fuel that reacts, the combustion efficiency's share burns, the rest is lost unreleased.
+ * The fuel is injected (inj_, at the rate of the injector's law) into the prechamber (IDI) or
+ * the main chamber (DI).  Unprepared and prepared
  * fuel move with the gas through the throat, in proportion to the mass that flows (the rich
  * burning prechamber charge is blown into the main chamber, where its fuel meets the main
  * chamber's oxygen; it is counted into that chamber's Mi); fuel leaving through the valves is
- * lost unburned.
- * Gas torque on the crank: T_gas = (p_mc - p_crankcase) A dx/dphi; friction from fric_.
+ * lost unburned, and so is the fuel still in the chambers at the end of the cycle (cyl_end_cycle).
+ * Fuel energy.  Preparation (R1) turns liquid into vapour: it takes q_e = h_evap - R_f T_e per kg
+ * from the gas of the chamber where it happens (h_evap: heating the liquid, injected at 298.15 K,
+ * and vaporising it, [fuel] evaporation_kJ_kg; the vapour is not part of the gas until it burns,
+ * so it takes its energy less the pV it would do, thermo_fuel_evaporation).  Burning (R2)
+ * releases what that vapour holds: its heating value at constant volume, LHV_v + q_e, LHV_v the
+ * liquid's (thermo.h).  Per kg burned the net is LHV_v, the liquid's figure, so the balance stays
+ * closed; prepared fuel that is lost unburned has cost its q_e.  CYL_Q_FUEL integrates the net
+ * heat the fuel gives the gas: LHV_v R + q_e (R - P).
+ * Gas torque on the crank: T_gas = (p_mc - p_crankcase) A dx/dphi; friction from fric_ (the
+ * cylinder's Rezeka-Henein terms, the auxiliaries' term added once by the engine; or the
+ * Chen-Flynn FMEP of the last cycle as a force on the piston).
  * Rakopoulos et al., SAE 2004, "Thermodynamic analysis", (R1)-(R7).
  *
  * State block of one cylinder (CYL_NSTATE doubles); the first CYL_NDYN are the physical states,
@@ -54,9 +67,11 @@ enum {
     CYL_Q_MEV,    /* mass out through the exhaust valve (net), kg */
     CYL_Q_HEV,    /* sensible enthalpy out through the exhaust valve (net), J */
     CYL_Q_BURN,   /* fuel burned, kg */
-    CYL_Q_WFRIC,  /* friction work int T_fr,trans dphi, J */
-    CYL_Q_FLOST,  /* fuel lost unburned through the valves, kg */
+    CYL_Q_WFRIC,  /* the cylinder's friction work int T_fr,trans dphi (auxiliaries excluded), J */
+    CYL_Q_FLOST,  /* fuel left unburned: carried out through the valves, or still in the
+                     chambers at the end of the cycle (cyl_end_cycle), kg */
     CYL_Q_FINJ,   /* fuel injected, kg */
+    CYL_Q_FUEL,   /* net heat from the fuel into the gas: LHV_v burned + q_e (burned - prepared), J */
     CYL_NSTATE
 };
 
@@ -95,19 +110,48 @@ typedef struct cyl_model {
     double rec_mass;    /* kg */
     double pi_lin;      /* orifice regularisation */
     double ramp;        /* injection ramp fraction */
+    double q_evap;      /* energy taken from the gas per kg of fuel prepared, J/kg (thermo_fuel_
+                           evaporation of [fuel]; set by the engine after cyl_model_init; 0: none) */
+    const inj_law *inj_law; /* the injector's law (set by the engine after cyl_model_init; NULL:
+                               the shaped law with ramp) */
     const ht_params *ht;
     const comb_params *comb;
     const fric_params *fric;
 } cyl_model;
 
-/* What changes once per cycle for a cylinder. */
+struct effect_set;
+
+/* What changes once per cycle for a cylinder, and the effects switched on (effect.h). */
 typedef struct cyl_inputs {
     const inj_event *inj;
     int have_sc;         /* sin_t, cos_t hold sin and cos of the local angle */
     double sin_t, cos_t;
     double Tw_mc, Tw_pc; /* wall temperatures, K */
     double fric_factor;  /* transient friction factor (eq. 8), 1 at steady state */
+    double pmax;         /* peak cylinder pressure of the last engine cycle, Pa (Chen-Flynn) */
+    const struct effect_set *fx; /* the effects on, or NULL (none: the stages call nothing) */
+    int k;               /* the cylinder (0-based), for the effects */
+    const double *fy;    /* the engine's state vector (the effects' states), with fx */
+    double *fdy;         /* its time derivatives, with fx */
 } cyl_inputs;
+
+/* What the stages of one evaluation pass on (and an effect's hook reads and adds to): the
+ * chambers' gases and fluxes, the valve and throat flows, and the rates of the fuel states. */
+typedef struct cyl_stage {
+    vol_gas gm, gp;         /* main chamber, prechamber (IDI) */
+    vol_flux fm, fp;
+    double m_iv, h_iv;      /* into the cylinder through the intake valve: kg/s, W */
+    double m_ev, h_ev;      /* out through the exhaust valve */
+    double m_th;            /* main chamber -> prechamber through the throat */
+    double u_jet;           /* speed of the prechamber's jet into the main chamber, m/s (0: none) */
+    double du_mc, dx_mc, dmi_mc, du_pc, dx_pc, dmi_pc; /* unprepared, prepared, supplied fuel */
+    double flost;           /* fuel carried out unburned */
+    double R_mc, R_pc;      /* fuel reacting */
+    double B_mc, B_pc;      /* of it, fuel burned (the combustion efficiency's share) */
+    double P_mc, P_pc;      /* fuel prepared */
+    double q_mc, q_pc;      /* heat to the walls, W */
+    double flame;           /* weight of Annand's radiation term: the cycle's combustion, 0..1 */
+} cyl_stage;
 
 /* Results of one evaluation besides the derivatives (for the engine, traces and reports). */
 typedef struct cyl_out {
@@ -132,9 +176,19 @@ td_status cyl_model_init(cyl_model *c, const cyl_params *cp, const pc_params *pp
 /* Main-chamber volume at local angle theta (rad from firing TDC). */
 double cyl_volume_mc(const cyl_model *c, double theta);
 
+/* The main chamber's wall area (piston crown, head and the liner uncovered) at piston
+ * displacement x (m from TDC), m^2. */
+double cyl_wall_area_mc(const cyl_model *c, double x);
+
+/* Mean piston speed at crank speed omega, m/s. */
+double cyl_mean_piston_speed(const cyl_model *c, double omega);
+
 /* Time derivatives of one cylinder's block y (CYL_NSTATE) at local angle theta, global angle phi
  * (for the injection schedule) and crank speed omega.  The intake and exhaust gases gi, ge
- * receive this cylinder's valve flows in fi, fe (either may be NULL for a fixed plenum).
+ * receive this cylinder's valve flows in fi, fe (either may be NULL for a fixed plenum).  With
+ * effects on (in->fx) their hooks run at the stages: the gas at the intake valve before the
+ * valve flows, after the valve flows, a gate on the Whitehouse-Way reaction, after the
+ * combustion, after the heat loss (effect.h); their states' rates go to in->fdy.
  * Returns 0, or 1 for an unphysical state (the integrator retries with a smaller step). */
 int cyl_rhs(const cyl_model *c, const thermo_db *db, double theta, double phi, double omega,
             const double *y, const vol_gas *gi, vol_flux *fi, const vol_gas *ge, vol_flux *fe,
@@ -163,7 +217,17 @@ int cyl_state_kind(int o);
 int cyl_sanitize(const cyl_model *c, double R_air, double *y);
 
 /* Start a new combustion cycle (a new injection): what was supplied before and is still
- * unprepared stays as this cycle's supply; prepared fuel is kept.  Modifies the block. */
+ * unprepared stays as this cycle's supply; prepared fuel is kept.  Modifies the block.  (After
+ * cyl_end_cycle at the gas-exchange TDC there is none left: the Whitehouse-Way integrals of R1
+ * and R2 start at zero with each cycle's injection.) */
 void cyl_new_cycle(double *y);
+
+/* End a working cycle (at its gas-exchange TDC): the fuel still in the chambers, unprepared or
+ * prepared, is the cycle's unburned fuel.  It is added to CYL_Q_FLOST and removed from the
+ * chambers, so the next cycle's delay, phasing and burned fraction are of its own fuel only.
+ * (Left alone it stayed in the prechamber's residual, ~0.5 % of the fuel at full load, and
+ * burned during the next compression, before that cycle's fuel ignited.)  Returns 1 if the
+ * block changed. */
+int cyl_end_cycle(double *y);
 
 #endif

@@ -7,14 +7,21 @@
  * (a stalled engine, omega -> 0, ends the run before the equations become singular).
  *
  * State vector y (layout in engine_model): t, omega, rack z, dz/dphi, the air path's block
- * (airpath_), the cylinder blocks (cyl_), and running integrals (quadratures) for the per-cycle
- * reports and balances.
+ * (airpath_), the cylinder blocks (cyl_), the blocks of the effects switched on (effect_; none
+ * when all are off), and running integrals (quadratures) for the per-cycle reports and
+ * balances.
  *
  * Discrete data (engine_disc) change only at events: each cylinder's injection for the coming
  * cycle is decided when its pump element is sampled (at its static timing, Rakopoulos et al.,
  * SAE 2004), the Whitehouse-Way K1 is fixed at the start of injection from the charge density
  * (R3), the wall temperature is advanced once per cycle (R4), and the transient-friction
- * acceleration (R8) and the aftercooler bmep (R9c) are those of the last completed cycle.
+ * acceleration (R8), the aftercooler bmep (R9c) and the peak pressure of Chen-Flynn's friction
+ * are those of the last completed cycle.
+ * At each cylinder's gas-exchange TDC, the end of its working cycle, the fuel left in its
+ * chambers is counted as that cycle's unburned fuel (cyl_end_cycle), so that no cycle's fuel
+ * burns in the next one.  With an injector law that finds the duration (inj.h), the start of
+ * injection also fixes the duration from the chamber's pressure then; a table law's rate is
+ * switched on at its start and off at its end, both events (inj_event.active).
  *
  * The right-hand side reads as its stages, in the order of the physics: gas states of the air
  * path, the cylinders (which add their valve flows to the manifolds), the air path's component
@@ -27,6 +34,7 @@
 
 #include "tdsim/airpath.h"
 #include "tdsim/cyl.h"
+#include "tdsim/effect.h"
 #include "tdsim/error.h"
 #include "tdsim/params.h"
 #include "tdsim/thermo.h"
@@ -73,6 +81,10 @@ typedef struct engine_setup {
     double pi_lin;                  /* orifice regularisation pressure ratio (solver section) */
     const thermo_db *db;
     const struct tcmap *cmap, *tmap;
+    const valve_table *iv_table, *ev_table; /* the valves' lift tables (lift_file), or NULL */
+    const inj_table *inj_pressure, *inj_rate; /* the injector's tables, or NULL */
+    const effect_list *effects;     /* the model effects of P->fx's slots (NULL: the shipped
+                                       ones, effect_model_list) */
 } engine_setup;
 
 /* Immutable model built from the parameters. */
@@ -81,7 +93,13 @@ typedef struct engine_model {
     const thermo_db *db;             /* borrowed from the setup, or db_own */
     thermo_db db_own;
     struct tcmap *cmap_own, *tmap_own; /* maps engine_init read itself (else NULL) */
+    valve_table iv_table_own, ev_table_own; /* lift tables engine_init read itself (else n = 0) */
+    const valve_table *iv_table, *ev_table; /* the lift tables in use, or NULL */
+    inj_table inj_pressure_own, inj_rate_own; /* injector tables engine_init read (else n = 0) */
+    inj_law inj_law;                 /* the injector's law (its tables borrowed or own) */
     airpath *ap;
+    comb_params comb;                /* [combustion] with its auto constants resolved for the
+                                        chamber type (comb_resolve) */
     int n_cyl;
     int idi;
     int free_speed;    /* crankshaft equation on (else speed held) */
@@ -95,11 +113,13 @@ typedef struct engine_model {
     double sample_local[TD_MAX_CYL]; /* local angle of cylinder k's injection decision, rad */
     double G_rot;                    /* rotating inertia, kg m^2 */
     double eps_max;                  /* full-load torque / total inertia, rad/s^2 (R8) */
+    effect_set fx;                   /* the model effects switched on (n = 0: none) */
     /* state layout */
     int ny;
     int iy_t, iy_w, iy_z, iy_dz;
     int iy_ap;                       /* first state of the air path's block */
     int iy_cyl[TD_MAX_CYL];
+    int iy_fx;                       /* first state of the effects' blocks (fx.nstate of them) */
     int iy_q;                        /* first engine quadrature */
 } engine_model;
 
@@ -112,6 +132,8 @@ typedef struct engine_disc {
     double next_soi[TD_MAX_CYL];     /* global angle of the pending start of injection, or inf */
     double eps;                      /* crank acceleration used by R8, rad/s^2 */
     double bmep;                     /* bmep of the last cycle for R9c, Pa */
+    double pmax;                     /* mean of the cylinders' peak pressures in the last cycle,
+                                        Pa (Chen-Flynn friction) */
     double a5;                       /* governor setting, m/rad^2 */
     int hold_speed;                  /* steady-state search: speed held even if free */
     int hold_rack;                   /* steady-state search: rack held even if governed */
@@ -178,6 +200,14 @@ int engine_any_closed(const engine_model *m, double phi);
 /* Local angle of cylinder k in [0, 4 pi) at global angle phi. */
 double engine_local_angle(const engine_model *m, int k, double phi);
 
+/* Fresh air in cylinder k of the state, kg: its unburned gas less what the effects on hold in it
+ * that is not air (effect.h, non_air). */
+double engine_air_mass(const engine_model *m, int k, const double *y);
+
+/* Index in the state vector of state `state` of effect `effect` for cylinder k (0-based; -1 an
+ * engine-level state), or -1 if the effect is off or has no such state. */
+int engine_effect_state(const engine_model *m, const char *effect, const char *state, int k);
+
 /* Main-chamber pressure (Pa) of cylinder k from the state. */
 double engine_cyl_pressure(const engine_model *m, int k, double phi, const double *y);
 
@@ -186,6 +216,10 @@ double engine_omega(const engine_model *m, const double *y);
 
 /* Turbocharger speed (rad/s) of a state (0 without a turbocharger). */
 double engine_tc_speed(const engine_model *m, const double *y);
+
+/* The cylinder (0-based) whose state y[i] is — of its block, or an effect's state of that
+ * cylinder — or -1 for an engine-level state. */
+int engine_state_cylinder(const engine_model *m, int i);
 
 /* 1 if y[i] is a quadrature (a running integral, not a physical state). */
 int engine_is_quadrature(const engine_model *m, int i);

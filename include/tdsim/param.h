@@ -19,6 +19,11 @@
  * Named texts (PARAM_TEXT_MAP) are the same with a text value of up to PARAM_MAP_TEXT_MAX - 1
  * characters ("bounds.friction.c1 = 10 60"): the section's own code parses it.
  *
+ * Parts of a section: an ordinary section may be bound in several parts, each a param_section
+ * of the same name declaring some of its keys (the [effects] switches: one key from each
+ * effect's file).  Lookups search every part; `tdsim params` prints the parts as one section.
+ * A key is declared in one part only.
+ *
  * Families of sections: a section with family_max > 0 is read as [name.INSTANCE] for up to
  * family_max instances named by the user ([measurement.motored], [measurement.full_load]); its
  * struct is then an array of family_max elements family_stride bytes apart, each keeping its
@@ -133,7 +138,7 @@ typedef struct param_binding {
 
 /* A registry assembled from the bindings of several layers: a block that embeds a lower layer's
  * block at some offset takes that layer's bindings shifted by it (param_registry_add). */
-#define PARAM_MAX_SECTIONS 64
+#define PARAM_MAX_SECTIONS 96
 typedef struct param_registry {
     param_binding b[PARAM_MAX_SECTIONS];
     size_t n;
@@ -162,9 +167,10 @@ struct param_check {
 td_status param_fail(const param_check *chk, const char *section, const char *key, const char *fmt,
                      ...) __attribute__((format(printf, 4, 5)));
 
-/* Find section.key in the bindings.  "key_cylN" finds a PARAM_REAL_CYL key with *cyl = N-1;
- * otherwise *cyl = -1; "map.ENTRY" finds a PARAM_REAL_MAP or PARAM_TEXT_MAP key named map.
- * Returns NULL (and *b unchanged) if there is no such parameter.  A family is found by its bare name (its binding
+/* Find section.key in the bindings (in every part of the section).  "key_cylN" finds a
+ * PARAM_REAL_CYL key with *cyl = N-1; otherwise *cyl = -1; "map.ENTRY" finds a PARAM_REAL_MAP or
+ * PARAM_TEXT_MAP key named map.  Returns NULL (and *b unchanged) if there is no such parameter.
+ * A family is found by its bare name (its binding
  * points at element 0: see param_family_element and param_resolve). */
 const param_desc *param_find(const param_binding *bind, size_t nbind, const char *section,
                              const char *key, const param_binding **b, int *cyl);

@@ -3,6 +3,7 @@
  * Invariant: cyl_rhs is a pure function of (model, state, angle, speed, inputs); it allocates
  * nothing and reports an unphysical state by returning 1. */
 #include "tdsim/cyl.h"
+#include "tdsim/effect.h"
 #include "tdsim/flow.h"
 #include "tdsim/units.h"
 
@@ -114,6 +115,16 @@ double cyl_volume_mc(const cyl_model *c, double theta)
     return c->V_mc_clear + c->g.area * k.x;
 }
 
+double cyl_wall_area_mc(const cyl_model *c, double x)
+{
+    return c->A_fixed + TD_PI * c->g.bore * (x + c->x_clear);
+}
+
+double cyl_mean_piston_speed(const cyl_model *c, double omega)
+{
+    return c->g.stroke * fabs(omega) / TD_PI;
+}
+
 void cyl_fill(const cyl_model *c, const thermo_db *db, double theta, double p, double T, double F,
               double *y)
 {
@@ -136,6 +147,22 @@ void cyl_new_cycle(double *y)
     y[CYL_MI_MC] = y[CYL_U_MC] > 0 ? y[CYL_U_MC] : 0;
 }
 
+int cyl_end_cycle(double *y)
+{
+    static const int fuel[] = {CYL_U_PC, CYL_X_PC, CYL_MI_PC, CYL_U_MC, CYL_X_MC, CYL_MI_MC};
+    int changed = 0;
+    for (size_t i = 0; i < sizeof fuel / sizeof fuel[0]; i++) {
+        const int o = fuel[i];
+        if (y[o] == 0)
+            continue;
+        if (o != CYL_MI_PC && o != CYL_MI_MC) /* Mi is a supply count, not fuel present */
+            y[CYL_Q_FLOST] += y[o];
+        y[o] = 0;
+        changed = 1;
+    }
+    return changed;
+}
+
 double cyl_air_mass(const double *y, int idi)
 {
     double a = y[CYL_M_MC] - y[CYL_MB_MC];
@@ -144,31 +171,39 @@ double cyl_air_mass(const double *y, int idi)
     return a;
 }
 
-/* What the stages of one evaluation pass on: the chambers' gases and fluxes, the valve and
- * throat flows, and the rates of the fuel states (kg/s). */
-typedef struct cyl_eval {
-    vol_gas gm, gp;         /* main chamber, prechamber (IDI) */
-    vol_flux fm, fp;
-    double m_iv, h_iv;      /* into the cylinder through the intake valve: kg/s, W */
-    double m_ev, h_ev;      /* out through the exhaust valve */
-    double m_th;            /* main chamber -> prechamber through the throat */
-    double du_mc, dx_mc, dmi_mc, du_pc, dx_pc, dmi_pc; /* unprepared, prepared, supplied fuel */
-    double flost;           /* fuel carried out unburned */
-    double R_mc, R_pc;      /* fuel burned */
-    double q_mc, q_pc;      /* heat to the walls, W */
-} cyl_eval;
+/* Share of a cycle's fuel burned at which its flame counts as established: the reports' ignition
+ * (1 % burned), the weight of the radiation term rising linearly to 1 there. */
+#define FLAME_BURNED_SHARE 0.01
 
-/* Intake and exhaust valves: compressible orifices, reverse flow with the upstream gas. */
-static void valve_flows(const cyl_model *c, double theta, const vol_gas *gi, vol_flux *fi,
-                        const vol_gas *ge, vol_flux *fe, cyl_eval *v)
+/* Annand's radiation is flame radiation (ht.h): during the closed part of the cycle, once the
+ * cycle's fuel burns.  With no fuel carried between cycles (cyl_end_cycle) and none lost while
+ * the valves are closed, what has burned so far is what was injected minus what is in the
+ * chambers. */
+static double flame_weight(const cyl_model *c, double theta, const inj_event *inj, double Mi,
+                           const double *y)
+{
+    if (!(inj->mass > 0) || valve_is_open(&c->iv, theta) || valve_is_open(&c->ev, theta))
+        return 0;
+    const double burned = Mi - (y[CYL_U_PC] + y[CYL_X_PC] + y[CYL_U_MC] + y[CYL_X_MC]);
+    const double w = burned / (FLAME_BURNED_SHARE * inj->mass);
+    return w < 0 ? 0 : w > 1 ? 1 : w;
+}
+
+/* Intake and exhaust valves: compressible orifices, reverse flow with the upstream gas.  port is
+ * the gas arriving at the intake valve: the manifold's gi, or gi heated in the port by an effect
+ * (the manifold then gives its own enthalpy, the port's wall the rest). */
+static void valve_flows(const cyl_model *c, double theta, const vol_gas *gi, const vol_gas *port,
+                        vol_flux *fi, const vol_gas *ge, vol_flux *fe, cyl_stage *v)
 {
     const vol_gas *gm = &v->gm;
     const double a_iv = valve_area(&c->iv, theta);
     if (a_iv > 0) {
-        v->m_iv = flow_orifice(a_iv, gi->p, gi->T, gi->pr.R, gi->pr.gamma, gm->p, gm->T, gm->pr.R,
-                               gm->pr.gamma, c->pi_lin);
-        v->h_iv = v->m_iv * (v->m_iv >= 0 ? gi->pr.h : gm->pr.h);
-        vol_connect(fi, gi, &v->fm, gm, v->m_iv);
+        v->m_iv = flow_orifice(a_iv, port->p, port->T, port->pr.R, port->pr.gamma, gm->p, gm->T,
+                               gm->pr.R, gm->pr.gamma, c->pi_lin);
+        v->h_iv = v->m_iv * (v->m_iv >= 0 ? port->pr.h : gm->pr.h);
+        vol_connect(fi, port, &v->fm, gm, v->m_iv);
+        if (port != gi && fi && v->m_iv > 0)
+            fi->hdot += v->m_iv * (port->pr.h - gi->pr.h);
     }
     const double a_ev = valve_area(&c->ev, theta);
     if (a_ev > 0) {
@@ -181,7 +216,7 @@ static void valve_flows(const cyl_model *c, double theta, const vol_gas *gi, vol
 
 /* The throat (IDI): gas both ways, and the unprepared and prepared fuel with it in proportion
  * to the mass that flows; fuel leaving through the valves is lost unburned. */
-static void fuel_transport(const cyl_model *c, const double *y, cyl_eval *v)
+static void fuel_transport(const cyl_model *c, const double *y, cyl_stage *v)
 {
     if (c->idi) {
         v->m_th = flow_orifice(c->throat_cdA, v->gm.p, v->gm.T, v->gm.pr.R, v->gm.pr.gamma,
@@ -194,6 +229,7 @@ static void fuel_transport(const cyl_model *c, const double *y, cyl_eval *v)
         } else {
             const double f = -v->m_th / v->gp.m;
             const double u = f * y[CYL_U_PC], x = f * y[CYL_X_PC];
+            v->u_jet = -v->m_th / (v->gp.rho * c->A_throat);
             v->du_pc -= u, v->dx_pc -= x, v->du_mc += u, v->dx_mc += x, v->dmi_mc += u;
         }
     }
@@ -217,13 +253,40 @@ static double p_o2(const thermo_db *db, const vol_gas *g)
     return thermo_x_o2(db, g->F) * g->p;
 }
 
-/* Whitehouse-Way in each chamber (R1, R2): the fuel is injected into the prechamber (IDI) or
- * the main chamber (DI); returns the injection rate, kg/s. */
-static double combustion(const cyl_model *c, const thermo_db *db, double phi, double omega,
-                         const cyl_inputs *in, const double *y, cyl_eval *v)
+/* The injection so far (kg) and its rate (kg/rad) at global angle phi: the injector's law. */
+static void injection(const cyl_model *c, const inj_event *e, double phi, double omega,
+                      double *Mi, double *rate)
+{
+    if (c->inj_law)
+        inj_law_eval(c->inj_law, e, phi, omega, Mi, rate);
+    else
+        inj_eval(e, phi, c->ramp, Mi, rate);
+}
+
+/* What the fuel reacting at R (kg/s) in a chamber with gas flux f, prepared at P, burns: the
+ * combustion efficiency's share releases the vapour's heating value and becomes products (the
+ * evaporation taken at preparation returned); the rest leaves unreleased, with the fuel lost
+ * unburned (comb.h).  Returns the burned rate. */
+static double burn_share(const cyl_model *c, double R, double P, vol_flux *f, cyl_stage *v)
+{
+    const double B = c->comb->efficiency * R;
+    f->fuel += B;
+    f->qdot += c->q_evap * (B - P); /* evaporation taken, returned on burning */
+    v->flost += R - B;
+    return B;
+}
+
+/* Combustion: Whitehouse-Way (R1, R2) where the fuel is injected, the prechamber (IDI) or the
+ * main chamber (DI), its reaction times the effects' gate (fx: NULL when none is on); the IDI
+ * main chamber's fuel burns in the throat jet (comb_jet_rates, comb.h).  Returns the injection
+ * rate, kg/s. */
+static double combustion(const cyl_model *c, const thermo_db *db, double theta, double phi,
+                         double omega, const cyl_inputs *in, const double *y, effect_cyl *fx,
+                         cyl_stage *v)
 {
     double Mi = 0, irate = 0;
-    inj_eval(in->inj, phi, c->ramp, &Mi, &irate);
+    injection(c, in->inj, phi, omega, &Mi, &irate);
+    v->flame = flame_weight(c, theta, in->inj, Mi, y);
     irate *= omega; /* kg/s */
     const double k1 = in->inj->k1;
     const double po_mc = p_o2(db, &v->gm);
@@ -234,33 +297,46 @@ static double combustion(const cyl_model *c, const thermo_db *db, double phi, do
         const double P_pc = comb_prep_rate(c->comb, k1, y[CYL_MI_PC], y[CYL_U_PC], po_pc) * omega;
         v->R_pc = comb_react_rate(c->comb->k2, c->comb->act, y[CYL_X_PC], po_pc, omega, v->gp.T) *
                   omega;
+        if (fx)
+            v->R_pc *= effect_cyl_gate(in->fx, fx);
         v->du_pc -= P_pc;
         v->dx_pc += P_pc - v->R_pc;
-        v->fp.fuel += v->R_pc;
+        v->B_pc = burn_share(c, v->R_pc, P_pc, &v->fp, v);
+        v->P_pc = P_pc;
     } else {
         v->du_mc += irate;
         v->dmi_mc += irate;
     }
-    const double k2_mc = c->idi ? c->comb->k2_main : c->comb->k2;
-    const double act_mc = c->idi ? c->comb->act_main : c->comb->act;
-    const double k1_mc = c->idi ? k1 / c->comb->k1 * c->comb->k1_main : k1; /* same SMD factor */
-    const double P_mc = comb_prep_rate(c->comb, k1_mc, y[CYL_MI_MC], y[CYL_U_MC], po_mc) * omega;
-    v->R_mc = comb_react_rate(k2_mc, act_mc, y[CYL_X_MC], po_mc, omega, v->gm.T) * omega;
+    double P_mc;
+    if (c->idi) {
+        const double cm = cyl_mean_piston_speed(c, omega);
+        const double w_mix = comb_jet_frequency(c->comb, v->u_jet, cm, c->g.bore);
+        const double fuel_o2 =
+            (1 - v->gm.F) * db->Y_air[THERMO_O2] * v->gm.m / db->o2_consumed_per_fuel;
+        comb_jet_rates(w_mix, y[CYL_U_MC], y[CYL_X_MC], fuel_o2, &P_mc, &v->R_mc);
+    } else {
+        P_mc = comb_prep_rate(c->comb, k1, y[CYL_MI_MC], y[CYL_U_MC], po_mc) * omega;
+        v->R_mc = comb_react_rate(c->comb->k2, c->comb->act, y[CYL_X_MC], po_mc, omega, v->gm.T) *
+                  omega;
+        if (fx)
+            v->R_mc *= effect_cyl_gate(in->fx, fx);
+    }
     v->du_mc -= P_mc;
     v->dx_mc += P_mc - v->R_mc;
-    v->fm.fuel += v->R_mc;
+    v->B_mc = burn_share(c, v->R_mc, P_mc, &v->fm, v);
+    v->P_mc = P_mc;
     return irate;
 }
 
 /* Annand's heat loss of both chambers: the main chamber on the bore and the mean piston speed,
  * the prechamber on its sphere diameter and the swirl the throat jet drives. */
 static void heat_loss(const cyl_model *c, double omega, const kin_state *k, const cyl_inputs *in,
-                      cyl_eval *v)
+                      cyl_stage *v)
 {
-    const double cm = c->g.stroke * fabs(omega) / TD_PI; /* mean piston speed */
-    const double A_mc = c->A_fixed + TD_PI * c->g.bore * (k->x + c->x_clear);
+    const double cm = cyl_mean_piston_speed(c, omega);
+    const double A_mc = cyl_wall_area_mc(c, k->x);
     v->q_mc = A_mc * ht_annand_flux(c->ht, c->ht->a_main, v->gm.rho, cm, c->g.bore, v->gm.T,
-                                    v->gm.pr.cp, in->Tw_mc);
+                                    v->gm.pr.cp, in->Tw_mc, v->flame);
     v->fm.qdot -= v->q_mc;
     if (c->idi) {
         const double rho_th = v->m_th >= 0 ? v->gm.rho : v->gp.rho;
@@ -268,14 +344,30 @@ static void heat_loss(const cyl_model *c, double omega, const kin_state *k, cons
         const double usw = c->ht->swirl_factor * u_th;
         const double u_pc = sqrt(cm * cm + usw * usw);
         v->q_pc = c->A_pc_wall * ht_annand_flux(c->ht, c->ht->a_pc, v->gp.rho, u_pc, c->d_pc,
-                                                v->gp.T, v->gp.pr.cp, in->Tw_pc);
+                                                v->gp.T, v->gp.pr.cp, in->Tw_pc, v->flame);
         v->fp.qdot -= v->q_pc;
     }
 }
 
+/* The cylinder's friction torque (N m, magnitude, with the transient factor of R8):
+ * Rezeka-Henein's terms at this crank angle (R5-R7; the auxiliaries' T5 is the engine's), or the
+ * Chen-Flynn FMEP of the last cycle's peak pressure as a force on the piston (fric.h). */
+static double friction(const cyl_model *c, const kin_state *k, double p_gas, double omega,
+                       const cyl_inputs *in)
+{
+    if (c->fric->model == FRIC_CHEN_FLYNN) {
+        const double cm = c->g.stroke * fabs(omega) / TD_PI; /* mean piston speed */
+        const double fmep = fric_chen_flynn_fmep(c->fric, in->pmax, cm);
+        return fric_chen_flynn_torque(&c->g, k, fmep) * in->fric_factor;
+    }
+    fric_terms ft;
+    fric_torque(c->fric, &c->g, k, p_gas, omega, &ft);
+    return ft.total * in->fric_factor;
+}
+
 /* The states' rates and the running integrals from the stages' results. */
 static void rates(const cyl_model *c, const thermo_db *db, double omega, double irate,
-                  const cyl_eval *v, const cyl_out *out, double *dydt)
+                  const cyl_stage *v, const cyl_out *out, double *dydt)
 {
     vol_rates(db, &v->gm, out->dVdt, &v->fm, &dydt[CYL_M_MC], &dydt[CYL_T_MC], &dydt[CYL_MB_MC]);
     if (c->idi)
@@ -295,10 +387,12 @@ static void rates(const cyl_model *c, const thermo_db *db, double omega, double 
     dydt[CYL_Q_HIV] = v->h_iv;
     dydt[CYL_Q_MEV] = v->m_ev;
     dydt[CYL_Q_HEV] = v->h_ev;
-    dydt[CYL_Q_BURN] = v->R_pc + v->R_mc;
+    dydt[CYL_Q_BURN] = v->B_pc + v->B_mc;
     dydt[CYL_Q_WFRIC] = out->torque_fric * omega;
     dydt[CYL_Q_FLOST] = v->flost;
     dydt[CYL_Q_FINJ] = irate;
+    dydt[CYL_Q_FUEL] = db->lhv * (v->B_pc + v->B_mc) +
+                       c->q_evap * (v->B_pc + v->B_mc - v->P_pc - v->P_mc);
 }
 
 int cyl_rhs(const cyl_model *c, const thermo_db *db, double theta, double phi, double omega,
@@ -314,22 +408,35 @@ int cyl_rhs(const cyl_model *c, const thermo_db *db, double theta, double phi, d
     out->V_mc = c->V_mc_clear + A * k->x;
     out->dVdt = A * k->dx * omega;
 
-    cyl_eval v;
+    cyl_stage v;
     memset(&v, 0, sizeof v);
     if (vol_eval(db, y[CYL_M_MC], y[CYL_T_MC], y[CYL_MB_MC], out->V_mc, &v.gm))
         return 1;
     if (c->idi && vol_eval(db, y[CYL_M_PC], y[CYL_T_PC], y[CYL_MB_PC], c->V_pc, &v.gp))
         return 1;
-    valve_flows(c, theta, gi, fi, ge, fe, &v);
+    /* the stages, each followed by the hooks of the effects switched on (none: fx is NULL) */
+    effect_cyl fxc;
+    effect_cyl *fx = NULL;
+    if (in->fx) {
+        fxc = (effect_cyl){.k = in->k, .c = c, .db = db, .theta = theta, .phi = phi,
+                           .omega = omega, .y = y, .in = in, .out = out, .v = &v, .gi = gi};
+        fx = &fxc;
+    }
+    vol_gas port_gas;
+    const vol_gas *port = fx ? effect_cyl_port(in->fx, fx, &port_gas) : gi;
+    valve_flows(c, theta, gi, port, fi, ge, fe, &v);
+    if (fx)
+        effect_cyl_flows(in->fx, fx);
     fuel_transport(c, y, &v);
-    const double irate = combustion(c, db, phi, omega, in, y, &v);
+    const double irate = combustion(c, db, theta, phi, omega, in, y, fx, &v);
+    if (fx)
+        effect_cyl_combustion(in->fx, fx);
     heat_loss(c, omega, k, in, &v);
+    if (fx)
+        effect_cyl_heat(in->fx, fx);
 
-    /* torque and friction (Rezeka-Henein, R5-R8) */
     out->torque_gas = (v.gm.p - c->p_cc) * A * k->dx;
-    fric_terms ft;
-    fric_torque(c->fric, &c->g, k, v.gm.p, omega, &ft);
-    out->torque_fric = ft.total * in->fric_factor;
+    out->torque_fric = friction(c, k, v.gm.p, omega, in);
     rates(c, db, omega, irate, &v, out, dydt);
 
     out->p_mc = v.gm.p;
@@ -337,7 +444,7 @@ int cyl_rhs(const cyl_model *c, const thermo_db *db, double theta, double phi, d
     out->T_mc = v.gm.T;
     out->T_pc = c->idi ? v.gp.T : v.gm.T;
     out->qdot_wall = v.q_mc + v.q_pc;
-    out->burn = v.R_pc + v.R_mc;
+    out->burn = v.B_pc + v.B_mc;
     out->inj_rate = irate;
     out->mdot_iv = v.m_iv;
     out->mdot_ev = v.m_ev;
@@ -377,7 +484,7 @@ const char *cyl_state_name(int o)
     static const char *const names[CYL_NSTATE] = {
         "m_mc", "T_mc", "mb_mc", "m_pc", "T_pc", "mb_pc", "U_pc", "X_pc", "Mi_pc", "U_mc", "X_mc",
         "Mi_mc", "W_ind", "Q_mc", "Q_pc", "m_iv", "H_iv", "m_ev", "H_ev", "burned", "W_fric",
-        "f_lost", "f_inj"};
+        "f_lost", "f_inj", "Q_fuel"};
     return o >= 0 && o < CYL_NSTATE ? names[o] : "?";
 }
 

@@ -52,23 +52,7 @@ const param_section pump_param_section = {
     .n = sizeof pump_params_desc / sizeof pump_params_desc[0],
 };
 
-static const param_desc fuel_params_desc[] = {
-    {.key = "lhv_MJ_kg", .type = PARAM_REAL, .unit = "MJ/kg", .scale = TD_MJ, .def = 42.5, .min = 0,
-     .max = 200, .flags = PARAM_MIN_EXCL, .offset = offsetof(fuel_params, lhv),
-     .doc = "lower heating value (Rakopoulos et al.: dodecane 42,500 kJ/kg)"},
-    {.key = "density_kg_m3", .type = PARAM_REAL, .unit = "kg/m^3", .scale = 1, .def = 830, .min = 0,
-     .max = 2000, .flags = PARAM_MIN_EXCL, .offset = offsetof(fuel_params, density),
-     .doc = "liquid fuel density (diesel fuel at 15 C)"},
-};
-
-const param_section fuel_param_section = {
-    .name = "fuel",
-    .doc = "fuel: n-dodecane C12H26 for the gas properties",
-    .params = fuel_params_desc,
-    .n = sizeof fuel_params_desc / sizeof fuel_params_desc[0],
-};
-
-void pump_deliver(const pump_params *p, const fuel_params *f, double z, double omega,
+void pump_deliver(const pump_params *p, double fuel_density, double z, double omega,
                   pump_delivery *out)
 {
     const double A = TD_PI / 4 * p->plunger_d * p->plunger_d;
@@ -80,17 +64,17 @@ void pump_deliver(const pump_params *p, const fuel_params *f, double z, double o
     if (eta < 0)
         eta = 0;
     out->volume = eta * A * h;
-    out->mass = f->density * out->volume;
+    out->mass = fuel_density * out->volume;
     out->duration = 2 * h / p->cam_rate;
     out->delay = fabs(omega) * p->delay;
     const double q = A * p->cam_rate * fabs(omega) / 2; /* m^3/s */
     const double v = q / p->nozzle_cdA;
-    out->dp = 0.5 * f->density * v * v;
+    out->dp = 0.5 * fuel_density * v * v;
 }
 
-double pump_mass_per_rack(const pump_params *p, const fuel_params *f)
+double pump_mass_per_rack(const pump_params *p, double fuel_density)
 {
-    return f->density * TD_PI / 4 * p->plunger_d * p->plunger_d * p->stroke_per_rack;
+    return fuel_density * TD_PI / 4 * p->plunger_d * p->plunger_d * p->stroke_per_rack;
 }
 
 double pump_static_local(const pump_params *p, int k)

@@ -11,9 +11,13 @@ struct model {
     td_case c;
     const cfg *origins;
     param_registry reg;
-    thermo_db db;              /* read from c.model.thermo.nasa7_file with c.model.fuel.lhv */
+    thermo_db db;              /* read from c.model.thermo.nasa7_file for the case's [fuel] */
     struct tcmap *cmap, *tmap; /* read from the case's map files (turbocharged), else NULL */
+    valve_table lift[2];       /* the intake and exhaust valves' lift tables (n = 0: none) */
+    inj_table inj_pressure, inj_rate; /* the injector's tables (n = 0: none) */
 };
+
+static const char *const valve_section[2] = {"intake_valve", "exhaust_valve"};
 
 /* A data file named by section.key could not be read: "WHERE: section.key: why", where the
  * file and line set the key.  A missing or malformed input file is bad input. */
@@ -34,6 +38,51 @@ static td_status data_error(const model *m, const char *section, const char *key
     return st;
 }
 
+/* The valves' lift tables, read once; their events checked against the event keys that are set
+ * (a disagreement is the key's input error, at its FILE:LINE). */
+static td_status read_lift_tables(model *m, const td_params *P, td_error *err)
+{
+    const valve_params *vp[2] = {&P->iv, &P->ev};
+    for (int i = 0; i < 2; i++) {
+        if (!vp[i]->lift_file[0])
+            continue;
+        td_status st = valve_table_read(vp[i]->lift_file, &m->lift[i], err);
+        if (st)
+            return data_error(m, valve_section[i], "lift_file", st, err);
+        valve v;
+        valve_init(&v, vp[i], i);
+        const char *key = NULL;
+        if ((st = valve_use_table(&v, vp[i], &m->lift[i], i, &key, err)))
+            return data_error(m, valve_section[i], key ? key : "lift_file", st, err);
+    }
+    return TD_OK;
+}
+
+/* The injector's pressure or rate table, read once. */
+static td_status read_injector_tables(model *m, const td_params *P, td_error *err)
+{
+    const injector_params *ip = &P->injector;
+    td_status st = TD_OK;
+    if (ip->law == INJ_LAW_ORIFICE && ip->pressure_file[0] &&
+        (st = inj_table_read(ip->pressure_file, INJ_TABLE_PRESSURE, &m->inj_pressure, err)))
+        return data_error(m, "injector", "pressure_file", st, err);
+    if (ip->law == INJ_LAW_RATE_TABLE &&
+        (st = inj_table_read(ip->rate_file, INJ_TABLE_RATE, &m->inj_rate, err)))
+        return data_error(m, "injector", "rate_file", st, err);
+    return TD_OK;
+}
+
+/* A turbocharged engine needs both maps (a plenum engine neither, so the keys are optional). */
+static td_status require_maps(const model *m, const td_params *P, td_error *err)
+{
+    const char *key = !P->comp.map_file[0] ? "compressor" : !P->turb.map_file[0] ? "turbine" : NULL;
+    if (!key)
+        return TD_OK;
+    const char *path = m->origins ? cfg_case_path(m->origins) : NULL;
+    return td_fail(err, TD_ERR_INPUT, "%s%s%s.map_file: required key missing (engine.airpath = "
+                   "turbocharged)", path ? path : "", path ? ": " : "", key);
+}
+
 td_status model_create(const td_case *c, const cfg *origins, model **out, td_error *err)
 {
     *out = NULL;
@@ -44,9 +93,15 @@ td_status model_create(const td_case *c, const cfg *origins, model **out, td_err
     m->origins = origins;
     td_case_registry(&m->reg);
     const td_params *P = &m->c.model;
-    td_status st = thermo_db_load(&m->db, P->thermo.nasa7_file, P->fuel.lhv, err);
+    thermo_fuel fuel;
+    const char *fuel_key = NULL;
+    td_status st = thermo_fuel_resolve(&P->fuel, &fuel, &fuel_key, err);
     if (st)
+        st = data_error(m, "fuel", fuel_key ? fuel_key : "name", st, err);
+    if (!st && (st = thermo_db_load_fuel(&m->db, P->thermo.nasa7_file, &fuel, err)))
         st = data_error(m, "thermo", "nasa7_file", st, err);
+    if (!st && P->engine.airpath == AIRPATH_TURBO)
+        st = require_maps(m, P, err);
     if (!st && P->engine.airpath == AIRPATH_TURBO) {
         st = tcmap_load(P->comp.map_file, TCMAP_COMPRESSOR, &m->cmap, err);
         if (st)
@@ -57,10 +112,17 @@ td_status model_create(const td_case *c, const cfg *origins, model **out, td_err
         if (st)
             st = data_error(m, "turbine", "map_file", st, err);
     }
+    if (!st)
+        st = read_lift_tables(m, P, err);
+    if (!st)
+        st = read_injector_tables(m, P, err);
     if (!st) { /* what only an engine built from the case can tell (geometry, inertias) */
         engine_model *e = malloc(sizeof *e);
         const engine_setup su = {.pi_lin = m->c.solver.pi_lin, .db = &m->db, .cmap = m->cmap,
-                                 .tmap = m->tmap};
+                                 .tmap = m->tmap, .iv_table = m->lift[0].n ? &m->lift[0] : NULL,
+                                 .ev_table = m->lift[1].n ? &m->lift[1] : NULL,
+                                 .inj_pressure = m->inj_pressure.n ? &m->inj_pressure : NULL,
+                                 .inj_rate = m->inj_rate.n ? &m->inj_rate : NULL};
         st = e ? engine_init(e, P, &su, err) : td_fail(err, TD_ERR_NOMEM, "out of memory");
         if (!st)
             engine_free(e);
@@ -80,6 +142,10 @@ void model_free(model *m)
         return;
     tcmap_free(m->cmap);
     tcmap_free(m->tmap);
+    valve_table_free(&m->lift[0]);
+    valve_table_free(&m->lift[1]);
+    inj_table_free(&m->inj_pressure);
+    inj_table_free(&m->inj_rate);
     free(m);
 }
 
@@ -221,12 +287,21 @@ static engine_setup shared_data(const model *m, const td_params *P)
 {
     const td_params *H = &m->c.model;
     engine_setup su = {0};
-    if (strcmp(P->thermo.nasa7_file, H->thermo.nasa7_file) == 0 && P->fuel.lhv == H->fuel.lhv)
+    if (strcmp(P->thermo.nasa7_file, H->thermo.nasa7_file) == 0 &&
+        thermo_fuel_params_same(&P->fuel, &H->fuel))
         su.db = &m->db;
     if (m->cmap && strcmp(P->comp.map_file, H->comp.map_file) == 0)
         su.cmap = m->cmap;
     if (m->tmap && strcmp(P->turb.map_file, H->turb.map_file) == 0)
         su.tmap = m->tmap;
+    if (m->lift[0].n && strcmp(P->iv.lift_file, H->iv.lift_file) == 0)
+        su.iv_table = &m->lift[0];
+    if (m->lift[1].n && strcmp(P->ev.lift_file, H->ev.lift_file) == 0)
+        su.ev_table = &m->lift[1];
+    if (m->inj_pressure.n && strcmp(P->injector.pressure_file, H->injector.pressure_file) == 0)
+        su.inj_pressure = &m->inj_pressure;
+    if (m->inj_rate.n && strcmp(P->injector.rate_file, H->injector.rate_file) == 0)
+        su.inj_rate = &m->inj_rate;
     return su;
 }
 

@@ -178,6 +178,7 @@ static void win_finish(sim *s, int k, record_cyl *c, double tdc)
     c->W_ind = dq[CYL_Q_WIND];
     c->W_fric = dq[CYL_Q_WFRIC];
     c->Q_wall = dq[CYL_Q_QMC] + dq[CYL_Q_QPC];
+    c->Q_fuel = dq[CYL_Q_FUEL];
     c->m_in = dq[CYL_Q_MIV];
     c->H_in = dq[CYL_Q_HIV];
     c->m_out = dq[CYL_Q_MEV];
@@ -267,6 +268,28 @@ void obs_cycle_feedback(sim *s, double dt, double dw, double W_brake)
 {
     s->d.eps = dt > 0 ? dw / dt : 0;       /* (R8) */
     s->d.bmep = W_brake / total_vd(&s->m); /* (R9c) */
+    if (s->track_pmax) { /* Chen-Flynn: the mean of the cylinders' peaks of the cycle */
+        double sum = 0;
+        for (int k = 0; k < s->m.n_cyl; k++)
+            sum += s->pmax_run[k];
+        s->d.pmax = sum / s->m.n_cyl;
+        obs_pmax_reset(s, s->y);
+    }
+}
+
+void obs_pmax_reset(sim *s, const double *y)
+{
+    for (int k = 0; k < s->m.n_cyl; k++)
+        s->pmax_run[k] = engine_cyl_pressure(&s->m, k, s->phi, y);
+}
+
+void obs_pmax_track(sim *s, double phi, const double *y)
+{
+    for (int k = 0; k < s->m.n_cyl; k++) {
+        const double p = engine_cyl_pressure(&s->m, k, phi, y);
+        if (p > s->pmax_run[k])
+            s->pmax_run[k] = p;
+    }
 }
 
 void obs_begin(sim *s, int nrows)
@@ -401,7 +424,7 @@ static td_status window_events(sim *s, double phi, td_error *err)
     for (int k = 0; k < m->n_cyl; k++) {
         const double ivc = m->cyl[k].iv.open + m->cyl[k].iv.dur;
         if (at_angle(phi, m->tdc[k] + ivc))
-            s->o.win[k].air_ivc = cyl_air_mass(s->y + m->iy_cyl[k], m->idi);
+            s->o.win[k].air_ivc = engine_air_mass(m, k, s->y);
         if (at_angle(phi, m->tdc[k] + m->cyl[k].ev.open) && s->o.win[k].valid)
             s->o.win[k].burned_evo = win_burn_frac(s, k, s->y);
     }
