@@ -147,12 +147,72 @@ static void test_recoverable_rhs(void **state)
     rkc_free(r);
 }
 
+/* A passive state (a running integral: no rate depends on it) adds no eigenvalue, and marked as
+ * such it changes nothing.  Stiff Prothero-Robinson (lambda 1e4) with a second state w' = g y, an
+ * integral whose row in the scaled Jacobian is huge for g = 4.137e13 (as an engine's net-work
+ * integral at a held speed that grew far past its scale): marked passive, the steps and stages are
+ * those of g = 0 within 2 %.  Unmarked, the power iteration's direction turns into w, the
+ * perturbation left on y falls below its rounding, the estimate of rho is noise, and the steps
+ * are rejected by the error control instead (more than 5 times the steps). */
+typedef struct pr2 {
+    double lambda, gain;
+} pr2;
+
+static int pr2_rhs(double t, const double *y, double *f, void *user)
+{
+    const pr2 *p = user;
+    f[0] = -p->lambda * (y[0] - cos(t)) - sin(t);
+    f[1] = p->gain * y[0];
+    return 0;
+}
+
+static void run_pr2(double gain, const unsigned char *passive, long *steps, int *max_s, double *e)
+{
+    pr2 p = {1.0e4, gain};
+    const double atol[2] = {1e-12, 1e30}, scale[2] = {1, 1}, a = 0.7385, t_end = 2.385;
+    const rkc_config c = {.rtol = 1e-6, .atol = atol, .scale = scale, .passive = passive,
+                          .max_step = 1, .max_steps = 1000000, .max_stages = 2000};
+    double y[2] = {1 + a, 0}, t = 0;
+    rkc *r;
+    td_error err;
+    assert_ok(rkc_create(2, pr2_rhs, &p, &c, 0, y, &r, &err), &err);
+    char msg[256];
+    while (t < t_end)
+        assert_int_equal(rkc_step(r, t_end, &t, y, msg, sizeof msg), 0);
+    rkc_stats(r, steps, NULL, NULL, max_s);
+    rkc_free(r);
+    *e = fabs(y[0] - pr_exact(p.lambda, a, t_end));
+}
+
+static void test_passive_states(void **state)
+{
+    (void)state;
+    long s0, sp, sa;
+    int m0, mp, ma;
+    double e0, ep, ea;
+    const unsigned char mark[2] = {0, 1};
+    run_pr2(0, NULL, &s0, &m0, &e0);
+    run_pr2(4.137e13, mark, &sp, &mp, &ep);
+    run_pr2(4.137e13, NULL, &sa, &ma, &ea);
+    print_message("g = 0: %ld steps, %d stages, error %.3g; g = 4.137e13 marked: %ld, %d, %.3g; "
+                  "unmarked: %ld, %d, %.3g\n",
+                  s0, m0, e0, sp, mp, ep, sa, ma, ea);
+    assert_true(m0 > 20); /* stiff: the stages carry the step */
+    assert_between((double)sp / s0, 0.98, 1.02);
+    assert_between((double)mp / m0, 0.98, 1.02);
+    assert_true(ep < 1e-5);
+    assert_true(sa > 5 * s0); /* what the mark avoids */
+    (void)ma;
+    (void)ea;
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_stiff_prothero_robinson),
         cmocka_unit_test(test_order),
         cmocka_unit_test(test_recoverable_rhs),
+        cmocka_unit_test(test_passive_states),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

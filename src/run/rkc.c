@@ -22,6 +22,7 @@ struct rkc {
     void *user;
     rkc_config c;
     double *atol, *scale;
+    unsigned char *passive;      /* no rate depends on these (n flags, all 0 if none) */
     double t, h;                 /* current point, next step size (0: to be chosen) */
     double *y, *fy;              /* state and F(y) at t */
     int fy_ok;
@@ -59,6 +60,13 @@ td_status rkc_create(int n, rkc_rhs_fn f, void *user, const rkc_config *c, doubl
             rkc_free(r);
             return td_fail(err, TD_ERR_NOMEM, "rkc: out of memory");
         }
+    if (!(r->passive = calloc((size_t)n, 1))) {
+        rkc_free(r);
+        return td_fail(err, TD_ERR_NOMEM, "rkc: out of memory");
+    }
+    if (c->passive)
+        memcpy(r->passive, c->passive, (size_t)n);
+    r->c.passive = r->passive;
     memcpy(r->atol, c->atol, (size_t)n * sizeof(double));
     memcpy(r->scale, c->scale, (size_t)n * sizeof(double));
     r->c.atol = r->atol;
@@ -76,6 +84,7 @@ void rkc_free(rkc *r)
     if (!r)
         return;
     free(r->atol);
+    free(r->passive);
     free(r->scale);
     free(r->y);
     free(r->fy);
@@ -98,14 +107,15 @@ void rkc_reset(rkc *r, double t, const double *y)
 }
 
 /* Spectral radius of dF/dy at (t, y) by a nonlinear power iteration on difference quotients in
- * the states' scales (eigenvalues do not change under the diagonal scaling). */
+ * the states' scales (eigenvalues do not change under the diagonal scaling), on the active states
+ * only (the passive ones' columns are zero: the active block holds every nonzero eigenvalue). */
 static int estimate_rho(rkc *r)
 {
     const int n = r->n;
     double *z = r->ftmp, *fz = r->yjm2; /* work vectors, free between steps */
     if (!r->have_v) {
-        for (int i = 0; i < n; i++) /* a direction with every state: F's own */
-            r->v[i] = r->fy[i] / r->scale[i] + 1e-3 * (i % 2 ? 1 : -1);
+        for (int i = 0; i < n; i++) /* a direction with every active state: F's own */
+            r->v[i] = r->passive[i] ? 0 : r->fy[i] / r->scale[i] + 1e-3 * (i % 2 ? 1 : -1);
         r->have_v = 1;
     }
     const double delta = sqrt(DBL_EPSILON) * 10; /* relative perturbation in scaled units */
@@ -116,12 +126,16 @@ static int estimate_rho(rkc *r)
             vn += r->v[i] * r->v[i];
         vn = sqrt(vn);
         if (!(vn > 0)) { /* F is flat along the last direction: no stiff mode there */
-            if (it == 0)
-                for (int i = 0; i < n; i++)
-                    r->v[i] = i % 2 ? 1 : -1;
-            else
+            if (it > 0)
                 break;
-            vn = sqrt((double)n);
+            vn = 0;
+            for (int i = 0; i < n; i++) {
+                r->v[i] = r->passive[i] ? 0 : i % 2 ? 1 : -1;
+                vn += r->v[i] * r->v[i];
+            }
+            if (!(vn > 0))
+                break;
+            vn = sqrt(vn);
         }
         for (int i = 0; i < n; i++)
             z[i] = r->y[i] + delta * r->scale[i] * r->v[i] / vn;
@@ -130,7 +144,7 @@ static int estimate_rho(rkc *r)
             return rc;
         double dn = 0;
         for (int i = 0; i < n; i++) {
-            r->v[i] = (fz[i] - r->fy[i]) / r->scale[i];
+            r->v[i] = r->passive[i] ? 0 : (fz[i] - r->fy[i]) / r->scale[i];
             dn += r->v[i] * r->v[i];
         }
         const double s_old = sigma;

@@ -260,19 +260,25 @@ static td_status sim_create(sim *s, const td_params *P, const sim_config *cfg,
     s->dy = calloc((size_t)m->ny, sizeof *s->dy);
     s->yprev = calloc((size_t)m->ny, sizeof *s->yprev);
     double *scale = calloc((size_t)m->ny, sizeof *scale);
-    if (!s->y || !s->dy || !s->yprev || !scale) {
+    unsigned char *passive = calloc((size_t)m->ny, 1);
+    if (!s->y || !s->dy || !s->yprev || !scale || !passive) {
         free(scale);
+        free(passive);
         return td_fail(err, TD_ERR_NOMEM, "out of memory");
     }
     engine_initial_state(m, 0, s->y, &s->d);
     s->track_pmax = P->fric.model == FRIC_CHEN_FLYNN;
     if (s->track_pmax)
         obs_pmax_reset(s, s->y);
-    for (int i = 0; i < m->ny; i++)
+    for (int i = 0; i < m->ny; i++) {
         scale[i] = engine_state_scale(m, i);
+        /* the running integrals; not time, which a load or governor schedule reads */
+        passive[i] = engine_is_quadrature(m, i) && i != m->iy_t;
+    }
     s->time_rhs = opt && opt->time_rhs;
-    st = solve_create(m->ny, rhs_cb, s, cfg->solver, 0, s->y, scale, &s->s, err);
+    st = solve_create(m->ny, rhs_cb, s, cfg->solver, 0, s->y, scale, passive, &s->s, err);
     free(scale);
+    free(passive);
     if (st)
         return st;
     if ((st = steady_setup(s, err)))
