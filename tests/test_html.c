@@ -100,7 +100,7 @@ static int make_report(void)
         return -1;
     for (int i = 0; i < b.n; i++) {
         double a = b.theta[i] / TD_DEG;
-        if (a >= 360)
+        if (a >= 360 - 1e-6) /* the window's start, -360 deg (360 less a rounding) */
             a -= 720;
         fprintf(f, "%.3f %.6f %.6f\n", a, b.p[i] / TD_BAR, b.p[i] / TD_BAR * 1.002);
     }

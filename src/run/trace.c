@@ -48,10 +48,11 @@ static int wanted(const sim *s, int row)
     return row == s->o.nrows_target - 1;
 }
 
-/* The row whose trace window [4 pi n - 2 pi, 4 pi n + 2 pi) contains phi. */
+/* The row whose trace window [4 pi n - 2 pi, 4 pi n + 2 pi) contains phi; an angle within
+ * SIM_EPS_PHI of a window's end is that window's end, the next one's start. */
 static int row_of(double phi)
 {
-    return (int)floor((phi + TD_2PI) / TD_4PI);
+    return (int)floor((phi + TD_2PI + SIM_EPS_PHI) / TD_4PI);
 }
 
 td_status trace_step(sim *s, double phi0, double phi1, td_error *err)
@@ -59,11 +60,13 @@ td_status trace_step(sim *s, double phi0, double phi1, td_error *err)
     sim_trace *tr = &s->tr;
     if (!tr->on || !s->observe)
         return TD_OK;
-    /* grid angles g in (phi0, phi1]; phi0 itself was the end of the previous step */
-    double g = (floor(phi0 / tr->dphi + SIM_EPS_PHI) + 1) * tr->dphi;
-    if (g <= tr->last_phi + SIM_EPS_PHI)
-        g = tr->last_phi + tr->dphi;
-    for (; g <= phi1 + SIM_EPS_PHI; g += tr->dphi) {
+    /* grid angles g = k dphi in (phi0, phi1]; phi0 itself was the end of the previous step.
+     * Each is computed from its index, not by adding dphi up (a sum drifts, and put the window's
+     * last point on the next window's first) */
+    double k = floor(phi0 / tr->dphi + SIM_EPS_PHI) + 1;
+    if (k * tr->dphi <= tr->last_phi + SIM_EPS_PHI)
+        k = floor(tr->last_phi / tr->dphi + 0.5) + 1;
+    for (double g = k * tr->dphi; g <= phi1 + SIM_EPS_PHI; g = ++k * tr->dphi) {
         const int row = row_of(g);
         if (!wanted(s, row))
             continue;
