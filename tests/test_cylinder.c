@@ -112,7 +112,7 @@ static solve *make_solver(closed_ctx *c, const double *y0, double phi0, double h
     double scale[3] = {1, 1, 1};
     solve *s = NULL;
     td_error err;
-    assert_ok(solve_create(3, closed_rhs, c, &sp, phi0, y0, scale, &s, &err), &err);
+    assert_ok(solve_create(3, closed_rhs, c, &sp, phi0, y0, scale, NULL, &s, &err), &err);
     return s;
 }
 
@@ -249,11 +249,14 @@ static void test_mass_conservation(void **state)
     (void)state;
     const char *cases[] = {"cases/single_cylinder_motored.ini", "cases/single_cylinder_fired.ini",
                            "cases/single_cylinder_di.ini"};
-    static const char *const halved[] = {"solver.step_closed_deg=0.125", "solver.step_open_deg=0.25"};
+    static const char *const paper[] = {"solver.scheme=fixed"};
+    static const char *const halved[] = {"solver.scheme=fixed", "solver.step_closed_deg=0.125",
+                                         "solver.step_open_deg=0.25"};
     for (size_t i = 0; i < 3; i++) {
-        sim_result r, h;
-        run_case(cases[i], NULL, 0, &r);
-        run_case(cases[i], halved, 2, &h);
+        sim_result r, h, a;
+        run_case(cases[i], paper, 1, &r);
+        run_case(cases[i], halved, 3, &h);
+        run_case(cases[i], NULL, 0, &a); /* the cases' own: adaptive */
         assert_true(r.summary.periodic_after > 0);
         for (int j = 0; j < r.nrows; j++) {
             /* every cycle, periodic or not: the cylinder's gas mass changes by what flows in
@@ -268,12 +271,17 @@ static void test_mass_conservation(void **state)
          * accuracy — small at the paper's steps and falling fast when they are halved */
         double q1, q2;
         const double e1 = energy_residual(c, &q1), e2 = energy_residual(last_cyl(&h), &q2);
-        print_message("%s: energy closure %.3g J (1/4-1/2 deg), %.3g J (halved) of %.4g J\n",
-                      cases[i], e1, e2, q1);
+        double qa;
+        const double ea = energy_residual(last_cyl(&a), &qa);
+        print_message("%s: energy closure %.3g J (1/4-1/2 deg), %.3g J (halved), %.3g J "
+                      "(adaptive) of %.4g J\n",
+                      cases[i], e1, e2, ea, q1);
         assert_abs(e1, 0, 2e-3 * q1);
         assert_true(fabs(e2) < fabs(e1) / 8 || fabs(e2) < 1e-7 * q2);
+        assert_abs(ea, 0, 2e-3 * qa);
         sim_result_free(&r);
         sim_result_free(&h);
+        sim_result_free(&a);
     }
 }
 

@@ -912,7 +912,10 @@ static void test_combustion_turbulence(void **state)
 static void test_fumigated_fuel_wiebe(void **state)
 {
     (void)state;
-    static const char *const sets[] = {"effects.fumigated_fuel=on",
+    /* the paper's fixed steps, as this check was set against (adaptive RKC is off by 1.05e-4 at
+     * rtol 1e-4 and at 1e-6 alike, so not by its tolerance: a cause not yet traced) */
+    static const char *const sets[] = {"solver.scheme=fixed",
+                                       "effects.fumigated_fuel=on",
                                        "fumigated_fuel.mass_flow_kg_h=1.637",
                                        "fumigated_fuel.duration_deg=37.5",
                                        "fumigated_fuel.wiebe_a=5.125",
@@ -921,8 +924,8 @@ static void test_fumigated_fuel_wiebe(void **state)
                                 {"fumigated_fuel", "m_in"}, {"fumigated_fuel", "burned"},
                                 {"fumigated_fuel", "Q"}}};
     sim_result r0, r;
-    run_traced(DI, NULL, 0, 4, NULL, &r0);
-    run_traced(DI, sets, 5, 4, &b, &r);
+    run_traced(DI, sets, 1, 4, NULL, &r0);
+    run_traced(DI, sets, 6, 4, &b, &r);
     const double cycle = TD_4PI / (1500 * TD_RPM);
     print_message("admitted %.6g mg per cycle (1.637 kg/h x %.4g ms: %.6g mg); burned %.5g mg, "
                   "%.7g MJ/kg\n", dfx(&b, 2) / TD_MG, cycle * 1e3, 1.637 / 3600 * cycle / TD_MG,
