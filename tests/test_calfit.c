@@ -2,8 +2,10 @@
  * constants plus noise.
  *
  * The problems are real model problems kept cheap: the MWM cylinder alone on a dynamometer
- * (cases/single_cylinder_di.ini: fixed intake and exhaust plenums, the paper's fixed 1/4 - 1/2
- * deg steps, run until the cycle repeats: 10 - 30 ms a point), and the same cylinder governed
+ * (cases/single_cylinder_di.ini: fixed intake and exhaust plenums, here on the paper's fixed
+ * 1/4 - 1/2 deg steps, run until the cycle repeats: 10 - 30 ms a point; the case's adaptive
+ * default leaves ~1e-4 of step-sequence noise in the outputs, which these fits would resolve:
+ * K2 from the traces came out at 0.72e6 against 1e6 on it), and the same cylinder governed
  * under a load step.  The data are what such a test bed would record: brake torque at points,
  * speed and rack per cycle, a cylinder-pressure trace, each with Gaussian noise of a stated
  * sigma from a seeded generator (so each test sees the same numbers on every run).
@@ -69,7 +71,10 @@ static void put_file(const char *name, const char *text)
     fclose(f);
 }
 
-/* A model handle of cases/NAME with overrides. */
+/* What each of the cylinder's cases here adds: the fixed steps (the file's comment). */
+#define FIXED_STEPS "[solver]\nscheme = fixed\n"
+
+/* A model handle of cases/NAME on the fixed steps with overrides. */
 static model *engine(const char *name, const char *const *sets, size_t n, td_case **c)
 {
     char p[1200];
@@ -77,7 +82,11 @@ static model *engine(const char *name, const char *const *sets, size_t n, td_cas
     *c = calloc(1, sizeof **c);
     assert_non_null(*c);
     td_error err;
-    assert_ok(tdcase_load(p, sets, n, *c, &err), &err);
+    const char *all[16] = {"solver.scheme=fixed"};
+    assert_true(n < 16);
+    for (size_t i = 0; i < n; i++)
+        all[i + 1] = sets[i];
+    assert_ok(tdcase_load(p, all, n + 1, *c, &err), &err);
     model *m = NULL;
     assert_ok(model_create(*c, NULL, &m, &err), &err);
     return m;
@@ -173,7 +182,7 @@ static void write_dyno_case(const char *name, const char *file, const char *inpu
 {
     char text[8192];
     snprintf(text, sizeof text,
-             "include = %s/cases/single_cylinder_di.ini\n"
+             "include = %s/cases/single_cylinder_di.ini\n" FIXED_STEPS
              "[measurement.dyno]\nfile = %s\nkind = points\ninputs = %s\n"
              "sigma.brake_torque_Nm = %g\n%s",
              root, file, inputs, sigma, more);
@@ -859,7 +868,7 @@ static void test_combustion_from_traces(void **state)
         {"operating.speed_rpm=950", "injection.mass_mg=80"}};
     char text[8192];
     size_t k = (size_t)snprintf(text, sizeof text,
-                                "include = %s/cases/single_cylinder_di.ini\n"
+                                "include = %s/cases/single_cylinder_di.ini\n" FIXED_STEPS
                                 "[combustion]\nk1 = 0.0096\nk2 = 850000\nact_K = 6600\n"
                                 "[heat_transfer]\nannand_a_main = 0.5\n"
                                 "[run]\nuntil_periodic = false\ncycles = 4\n", root);
@@ -879,7 +888,8 @@ static void test_combustion_from_traces(void **state)
              "heat_transfer.annand_a_main\n"
              "bounds.combustion.k1 = 0.002 0.03\nscale.combustion.k1 = log\n"
              "bounds.combustion.k2 = 2e5 5e6\nscale.combustion.k2 = log\n"
-             "bounds.combustion.act_K = 5000 11000\nbounds.heat_transfer.annand_a_main = 0.2 0.9\n");
+             "bounds.combustion.act_K = 5000 11000\nbounds.heat_transfer.annand_a_main = 0.2 0.9\n"
+             "xtol_rel = 1e-6\n");
     put_file("traces.ini", text);
     loaded L;
     load("traces.ini", NULL, 0, &L);
