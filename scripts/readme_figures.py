@@ -362,20 +362,14 @@ def run_all():
                               [NOMINAL, "--set", "solver.orifice_pi_lin=0.95"]),
     }
 
-    # the single cylinder: converged with the fixed scheme
+    # the single cylinder on its adaptive default, the paper's fixed steps and a 1/16 deg reference
     sc = "cases/single_cylinder_fired.ini"
-    five = ["--set", "run.until_periodic=false", "--set", "run.cycles=5"]
+    fixed = ["--set", "solver.scheme=fixed"]
+    ref = fixed + ["--set", "solver.step_closed_deg=0.0625", "--set", "solver.step_open_deg=0.0625"]
     R["single"] = {
         "fired": rundir("single_fired", [sc]),
-        "fired_half": rundir("single_fired_half_steps",
-                             [sc, "--set", "solver.step_closed_deg=0.125",
-                              "--set", "solver.step_open_deg=0.25"]),
-        "fired_ad5": rundir("single_fired_adaptive_1e-5",
-                            [sc, "--set", "solver.scheme=adaptive", "--set", "solver.rtol=1e-5"]
-                            + five),
-        "fired_ad6": rundir("single_fired_adaptive_1e-6",
-                            [sc, "--set", "solver.scheme=adaptive", "--set", "solver.rtol=1e-6"]
-                            + five),
+        "fired_fixed": rundir("single_fired_fixed", [sc] + fixed),
+        "fired_ref": rundir("single_fired_ref", [sc] + ref),
         "motored": rundir("single_motored", ["cases/single_cylinder_motored.ini"]),
     }
 
@@ -880,22 +874,39 @@ def figures(R, eng, cyl, summ):
 
     # -------------------------------------------------------------- single cylinder
     sg = R["single"]
-    fd, fh = sg["fired"], sg["fired_half"]
+    fd = sg["fired"]
 
     def last(r, col):
         return r.at(col, len(r.rows))
 
-    for col, key, d, unit in (("imep_bar_cyl1", "imep", 3, "bar"),
-                              ("pmax_bar_cyl1", "pmax", 2, "bar"),
-                              ("T_exh_K_cyl1", "texh", 1, "K")):
-        a, b = last(fd, col), last(fh, col)
-        F["single_half_" + key] = "%s → %s %s (%+.2f %%)" % (f(a, d), f(b, d), unit,
-                                                            100 * (b / a - 1))
-    a5, a6 = sg["fired_ad5"], sg["fired_ad6"]
-    worst = max(abs(last(a5, c) / last(a6, c) - 1)
-                for c in ("imep_bar_cyl1", "pmax_bar_cyl1", "T_exh_K_cyl1"))
-    F["single_adaptive"] = "%s %%" % sig(100 * worst, 1)
+    def worst_vs_ref(r, ref):
+        """The largest relative deviation of r's last cycle from ref's over the columns that are
+        not angles (those are compared in degrees) nor times."""
+        a, b = r.rows[-1], ref.rows[-1]
+        w, wc = 0.0, ""
+        for col in b:
+            if col in ("cycle", "t_s") or "deg" in col or col not in a:
+                continue
+            try:
+                x, y = float(b[col]), float(a[col])
+            except ValueError:
+                continue
+            if not (abs(x) > 1e-9) or x != x or y != y:
+                continue
+            if abs(y / x - 1) > w:
+                w, wc = abs(y / x - 1), col
+        return w, wc
+
+    wa, ca = worst_vs_ref(fd, sg["fired_ref"])
+    wf, cf = worst_vs_ref(sg["fired_fixed"], sg["fired_ref"])
+    F["single_adaptive_ref"] = "%s %% (%s)" % (f(100 * wa, 3), ca)
+    F["single_fixed_ref"] = "%s %% (%s)" % (f(100 * wf, 3), cf)
+    F["single_pmax_angle"] = "%s° against %s°" % (f(last(fd, "pmax_angle_deg_cyl1"), 2),
+                                                  f(last(sg["fired_ref"], "pmax_angle_deg_cyl1"), 2))
+    C.append(("single cylinder: the adaptive default within 0.1 % of the 1/16 deg reference",
+              wa < 1e-3))
     F["single_fired_periodic"] = "%d" % fd.s("periodic_after_cycles")
+    F["single_fired_fixed_periodic"] = "%d" % sg["fired_fixed"].s("periodic_after_cycles")
     F["single_motored_periodic"] = "%d" % sg["motored"].s("periodic_after_cycles")
     F["comb_ign_delay"] = "%s ms" % f(last(fd, "ignition_delay_ms_cyl1"))
     F["comb_ca50"] = "%s°" % f(last(fd, "ca50_deg_cyl1"), 1)
