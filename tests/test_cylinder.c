@@ -267,6 +267,9 @@ static void test_mass_conservation(void **state)
         /* at the periodic state intake mass = exhaust mass - fuel (burned into the gas) */
         const record_cyl *c = last_cyl(&r);
         assert_rel(c->m_in, c->m_out - c->burned, 1e-4);
+        /* the engine's air flow with fixed plenums is what the cylinder draws (the engine's
+         * cycle and the cylinder's are different windows of the same periodic flow) */
+        assert_rel(r.rows[r.nrows - 1].m_comp, c->m_in, 1e-4);
         /* energy: the balance is integrated in temperature form, so U closes to the integrator's
          * accuracy — small at the paper's steps and falling fast when they are halved */
         double q1, q2;

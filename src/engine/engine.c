@@ -695,7 +695,14 @@ static void quadratures(const engine_model *m, engine_ws *ws, const double *y, d
     q[EQ_WTURB] = a->power_turb_shaft;
     q[EQ_WTURB_IS] = a->power_turb;
     q[EQ_WCOMP] = a->power_comp;
-    q[EQ_MCOMP] = a->mdot_comp;
+    if (airpath_is_turbo(m->ap)) {
+        q[EQ_MCOMP] = a->mdot_comp;
+    } else { /* fixed plenums: the air the cylinders draw from the intake plenum */
+        double mdot = 0;
+        for (int k = 0; k < m->n_cyl; k++)
+            mdot += ws->co[k].mdot_iv;
+        q[EQ_MCOMP] = mdot;
+    }
     q[EQ_MTURB] = a->mdot_turb;
     q[EQ_HTURB] = a->hdot_turb_in;
     q[EQ_HTOUT] = a->hdot_turb_out;

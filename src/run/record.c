@@ -112,7 +112,7 @@ static const record_col cycle_cols[] = {
     E(bmep_bar, "bar", 6, "brake mean effective pressure"),
     E(bsfc_g_kWh, "g/kWh", 6, "brake specific fuel consumption of the row's working cycles"),
     E(afr, "1", 5, "air-fuel ratio of the row's working cycles"),
-    E(air_flow_kg_s, "kg/s", 6, "mean compressor mass flow"),
+    E(air_flow_kg_s, "kg/s", 6, "mean compressor mass flow (fixed plenums: the net flow the cylinders draw from the intake plenum)"),
     E(exhaust_flow_kg_s, "kg/s", 6, "mean turbine mass flow"),
     E(fuel_flow_kg_h, "kg/h", 6, "fuel injected by all cylinders per hour"),
     E(compressor_power_kW, "kW", 6, "mean compressor power"),
