@@ -6,6 +6,8 @@
 #include "tdcase.h"
 
 #include "tdsim/csv.h"
+#include "tdsim/engine.h"
+#include "tdsim/record.h"
 #include "tdsim/flow.h"
 #include "tdsim/kin.h"
 #include "tdsim/sim.h"
@@ -362,6 +364,52 @@ static void test_radiation_only_with_flame(void **state)
     sim_result_free(&d);
 }
 
+/* Annand's radiation is this cycle's flame only: in the fired cylinder's compression, after IVC
+ * and before the start of injection (local -120 to -30 deg; SOI at -22), its weight is 0 in every
+ * cycle — from IVC until the next injection was decided the last cycle's event once read as a
+ * burning flame (all its fuel injected, none left in the chambers) — and 1 in the expansion
+ * (20 to 90 deg, well past 1 % burned). */
+typedef struct flame_check {
+    int compression, expansion, wrong;
+} flame_check;
+
+static td_status on_flame(void *ctx, const record_sample *s, td_error *err)
+{
+    (void)err;
+    flame_check *f = ctx;
+    double a = engine_local_angle(s->m, 0, s->phi) / TD_DEG;
+    if (a >= 360)
+        a -= 720;
+    const double w = s->ws->co[0].flame;
+    if (a > -120 && a < -30) {
+        f->compression++;
+        f->wrong += w != 0;
+    } else if (a > 20 && a < 90) {
+        f->expansion++;
+        f->wrong += w != 1;
+    }
+    return TD_OK;
+}
+
+static void test_flame_is_this_cycles(void **state)
+{
+    (void)state;
+    flame_check f = {0};
+    const record_observer obs = {.ctx = &f, .sample = on_flame};
+    const sim_options o = {.traces = 1, .observer = &obs};
+    static const char *const sets[] = {"run.trace_step_deg=1", "run.until_periodic=false",
+                                       "run.cycles=3"};
+    sim_result r;
+    td_error err;
+    assert_ok(tdcase_run("cases/single_cylinder_fired.ini", sets, 3, MODEL_TRANSIENT, &o, &r,
+                         &err), &err);
+    sim_result_free(&r);
+    print_message("%d compression and %d expansion samples, %d with the wrong flame weight\n",
+                  f.compression, f.expansion, f.wrong);
+    assert_true(f.compression > 80 && f.expansion > 60);
+    assert_int_equal(f.wrong, 0);
+}
+
 static void test_step_convergence(void **state)
 {
     (void)state;
@@ -494,6 +542,7 @@ int main(void)
         cmocka_unit_test(test_whitehouse_way_nominal),
         cmocka_unit_test(test_evaporation_delays_ignition),
         cmocka_unit_test(test_radiation_only_with_flame),
+        cmocka_unit_test(test_flame_is_this_cycles),
         cmocka_unit_test(test_step_convergence),
         cmocka_unit_test(test_idi_prechamber_equalises),
     };

@@ -165,6 +165,7 @@ typedef struct cyl_out {
     double burn;          /* fuel burned, kg/s (both chambers) */
     double inj_rate;      /* kg/s */
     double mdot_iv, mdot_ev, mdot_th; /* kg/s: into the cylinder, out of it, main -> prechamber */
+    double flame;         /* weight of Annand's radiation term, 0..1 (cyl_stage) */
 } cyl_out;
 
 /* Build a cylinder model from its parameters. Returns TD_ERR_INPUT for impossible geometry. */

@@ -178,11 +178,16 @@ double cyl_air_mass(const double *y, int idi)
 /* Annand's radiation is flame radiation (ht.h): during the closed part of the cycle, once the
  * cycle's fuel burns.  With no fuel carried between cycles (cyl_end_cycle) and none lost while
  * the valves are closed, what has burned so far is what was injected minus what is in the
- * chambers. */
-static double flame_weight(const cyl_model *c, double theta, const inj_event *inj, double Mi,
-                           const double *y)
+ * chambers.  The injection must be this cycle's: from IVC until the next injection is decided
+ * the event is still the last cycle's, all of whose fuel was injected and none is left in the
+ * chambers, which read as a flame through the compression.  This cycle's flame lies within half
+ * an engine cycle after its start of injection (its EVO comes well before), the last one's
+ * further back. */
+static double flame_weight(const cyl_model *c, double theta, double phi, const inj_event *inj,
+                           double Mi, const double *y)
 {
-    if (!(inj->mass > 0) || valve_is_open(&c->iv, theta) || valve_is_open(&c->ev, theta))
+    if (!(inj->mass > 0) || valve_is_open(&c->iv, theta) || valve_is_open(&c->ev, theta) ||
+        !(phi - inj->phi_start < TD_2PI))
         return 0;
     const double burned = Mi - (y[CYL_U_PC] + y[CYL_X_PC] + y[CYL_U_MC] + y[CYL_X_MC]);
     const double w = burned / (FLAME_BURNED_SHARE * inj->mass);
@@ -286,7 +291,7 @@ static double combustion(const cyl_model *c, const thermo_db *db, double theta, 
 {
     double Mi = 0, irate = 0;
     injection(c, in->inj, phi, omega, &Mi, &irate);
-    v->flame = flame_weight(c, theta, in->inj, Mi, y);
+    v->flame = flame_weight(c, theta, phi, in->inj, Mi, y);
     irate *= omega; /* kg/s */
     const double k1 = in->inj->k1;
     const double po_mc = p_o2(db, &v->gm);
@@ -447,6 +452,7 @@ int cyl_rhs(const cyl_model *c, const thermo_db *db, double theta, double phi, d
     out->burn = v.B_pc + v.B_mc;
     out->inj_rate = irate;
     out->mdot_iv = v.m_iv;
+    out->flame = v.flame;
     out->mdot_ev = v.m_ev;
     out->mdot_th = v.m_th;
     return 0;
