@@ -410,6 +410,28 @@ static void test_flame_is_this_cycles(void **state)
     assert_int_equal(f.wrong, 0);
 }
 
+/* The injection's start and duration columns give what direct mode was told (a start of 21.37
+ * deg bTDC, 23.85 deg long): the report reads the event the cylinder ran, in degrees. */
+static void test_injection_columns(void **state)
+{
+    (void)state;
+    static const char *const sets[] = {"injection.start_deg_btdc=21.37",
+                                       "injection.duration_deg=23.85", "run.until_periodic=false",
+                                       "run.cycles=2"};
+    sim_result r;
+    run_case("cases/single_cylinder_di.ini", sets, 4, &r);
+    const record_cycle *row = &r.rows[r.nrows - 1];
+    int cyl;
+    const record_col *soi = record_find(RECORD_CYCLE, "soi_deg_cyl1", row->n_cyl, &cyl);
+    const record_col *dur = record_find(RECORD_CYCLE, "injection_duration_deg_cyl1", row->n_cyl,
+                                        &cyl);
+    assert_non_null(soi);
+    assert_non_null(dur);
+    assert_abs(record_cycle_value(soi, row, cyl), -21.37, 1e-9);
+    assert_abs(record_cycle_value(dur, row, cyl), 23.85, 1e-9);
+    sim_result_free(&r);
+}
+
 static void test_step_convergence(void **state)
 {
     (void)state;
@@ -543,6 +565,7 @@ int main(void)
         cmocka_unit_test(test_evaporation_delays_ignition),
         cmocka_unit_test(test_radiation_only_with_flame),
         cmocka_unit_test(test_flame_is_this_cycles),
+        cmocka_unit_test(test_injection_columns),
         cmocka_unit_test(test_step_convergence),
         cmocka_unit_test(test_idi_prechamber_equalises),
     };

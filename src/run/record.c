@@ -47,6 +47,7 @@ CYL(trapped_air_mg, c->trapped_air / TD_MG)
 CYL(burned_mg, c->burned / TD_MG)
 CYL(Tw_K, c->Tw)
 CYL(soi_deg, c->soi / TD_DEG)
+CYL(injection_duration_deg, c->inj_dur / TD_DEG)
 CYL(ignition_delay_ms, c->ign_delay / TD_MS)
 CYL(ca50_deg, c->ca50 / TD_DEG)
 CYL(burn_10_90_deg, (c->ca90 - c->ca10) / TD_DEG)
@@ -138,6 +139,7 @@ static const record_col cycle_cols[] = {
     K(burned_mg, "mg", 6, "fuel burned in the window"),
     K(Tw_K, "K", 5, "wall temperature during the cycle (R4)"),
     K(soi_deg, "deg", 5, "dynamic start of injection after TDC (negative before)"),
+    K(injection_duration_deg, "deg", 5, "injection duration (the pump's, or the law's from the mass)"),
     K(ignition_delay_ms, "ms", 4, "time from the start of injection to 1 % burned"),
     K(ca50_deg, "deg", 4, "angle of 50 % of the injected fuel burned"),
     K(burn_10_90_deg, "deg", 4, "10-90 % burn duration"),
