@@ -1533,6 +1533,20 @@ static void test_section_parts(void **state)
 }
 
 /* Run every test. */
+/* text_join_path: dir/name exactly when it fits (the last byte for the terminator counted);
+ * one byte short, an I/O error naming both parts, never a truncated path (it would name
+ * another file). */
+static void test_join_path(void **state)
+{
+    (void)state;
+    char out[12];
+    td_error err;
+    assert_ok(text_join_path(out, sizeof out, "out/a", "b.csv", &err), &err); /* 11 + NUL */
+    assert_string_equal(out, "out/a/b.csv");
+    assert_int_equal(text_join_path(out, sizeof out, "out/ab", "b.csv", &err), TD_ERR_IO);
+    assert_non_null(strstr(err.msg, "out/ab/b.csv: path too long"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1569,6 +1583,7 @@ int main(void)
         cmocka_unit_test(test_family_print),
         cmocka_unit_test(test_family_out_of_memory),
         cmocka_unit_test(test_section_parts),
+        cmocka_unit_test(test_join_path),
     };
     return cmocka_run_group_tests(tests, make_scratch, remove_scratch);
 }

@@ -9,7 +9,13 @@
 #ifndef TDSIM_TEXT_H
 #define TDSIM_TEXT_H
 
+#include "tdsim/error.h"
+
 #include <stddef.h>
+
+/* dir/name into out (n bytes); TD_ERR_IO naming both if it does not fit (a path is never
+ * truncated: a shortened one would name another file). */
+td_status text_join_path(char *out, size_t n, const char *dir, const char *name, td_error *err);
 
 /* Copy s into out (n bytes) for quoting in a message: control bytes (below 0x20 and 0x7f),
  * bytes that are not part of valid UTF-8, and the UTF-8 forms of the C1 controls (U+0080 ..

@@ -3,6 +3,7 @@
  * rename); history.csv is appended row by row and flushed, so that a crash leaves every row but
  * perhaps a torn last one, which reading drops. */
 #define _XOPEN_SOURCE 700 /* realpath */
+#include "tdsim/text.h"
 #include "tdsim/calout.h"
 #include "tdsim/csv.h"
 #include "tdsim/plot.h"
@@ -86,14 +87,6 @@ static void put_text(csv_writer *w, const char *s)
 static void put_num(csv_writer *w, double v, int digits)
 {
     csv_put_num(w, v, digits);
-}
-
-static td_status path_in(char *out, size_t n, const char *dir, const char *name, td_error *err)
-{
-    const int k = snprintf(out, n, "%s/%s", dir, name);
-    if (k < 0 || (size_t)k >= n)
-        return td_fail(err, TD_ERR_IO, "%s/%s: path too long", dir, name);
-    return TD_OK;
 }
 
 /* The path of `target` as seen from directory `from` (both made absolute): "../../cases/x.ini".
@@ -425,7 +418,7 @@ static td_status write_parameters(const char *dir, const calfit *f, const calib_
 {
     char path[CALOUT_PATH_MAX];
     csv_writer w;
-    td_status st = path_in(path, sizeof path, dir, "parameters.csv", err);
+    td_status st = text_join_path(path, sizeof path, dir, "parameters.csv", err);
     if (!st)
         st = csv_writer_open(&w, path, err);
     if (st)
@@ -461,7 +454,7 @@ static td_status write_correlation(const char *dir, const calfit *f, const calib
 {
     char path[CALOUT_PATH_MAX];
     csv_writer w;
-    td_status st = path_in(path, sizeof path, dir, "correlation.csv", err);
+    td_status st = text_join_path(path, sizeof path, dir, "correlation.csv", err);
     if (!st)
         st = csv_writer_open(&w, path, err);
     if (st)
@@ -485,7 +478,7 @@ static td_status write_identifiability(const char *dir, const calfit *f, const c
 {
     char path[CALOUT_PATH_MAX];
     csv_writer w;
-    td_status st = path_in(path, sizeof path, dir, "identifiability.csv", err);
+    td_status st = text_join_path(path, sizeof path, dir, "identifiability.csv", err);
     if (!st)
         st = csv_writer_open(&w, path, err);
     if (st)

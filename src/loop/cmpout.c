@@ -26,14 +26,6 @@
 
 static const char *const kind_names[] = {"trace", "cycles", "points"};
 
-static td_status path_in(char *out, size_t n, const char *dir, const char *name, td_error *err)
-{
-    int k = snprintf(out, n, "%s/%s", dir, name);
-    if (k < 0 || (size_t)k >= n)
-        return td_fail(err, TD_ERR_IO, "%s/%s: path too long", dir, name);
-    return TD_OK;
-}
-
 static void note_file(cmpout_outcome *out, const char *name)
 {
     if (out->nfiles < CMPOUT_MAX_FILES)
@@ -64,7 +56,7 @@ static td_status write_compare(const cmp *c, const cmp_result *r, const char *di
 {
     char path[PATH_MAX_];
     csv_writer w;
-    td_status st = path_in(path, sizeof path, dir, "compare.csv", err);
+    td_status st = text_join_path(path, sizeof path, dir, "compare.csv", err);
     if (!st)
         st = csv_writer_open(&w, path, err);
     if (st)
@@ -117,7 +109,7 @@ static td_status write_features(const cmp_result *r, const char *dir, cmpout_out
 {
     char path[PATH_MAX_];
     csv_writer w;
-    td_status st = path_in(path, sizeof path, dir, "features.csv", err);
+    td_status st = text_join_path(path, sizeof path, dir, "features.csv", err);
     if (!st)
         st = csv_writer_open(&w, path, err);
     if (st)
@@ -148,7 +140,7 @@ static td_status write_residuals(const cmp_result *r, int mi, const char *dir,
     char name[CMPOUT_NAME_MAX], path[PATH_MAX_];
     snprintf(name, sizeof name, "residuals_%s.csv", r->m[mi].name);
     csv_writer w;
-    td_status st = path_in(path, sizeof path, dir, name, err);
+    td_status st = text_join_path(path, sizeof path, dir, name, err);
     if (!st)
         st = csv_writer_open(&w, path, err);
     if (st)
@@ -186,7 +178,7 @@ static td_status write_trace(const cmp_result *r, int mi, const char *dir, cmpou
     char name[CMPOUT_NAME_MAX], path[PATH_MAX_];
     snprintf(name, sizeof name, "trace_%s.csv", r->m[mi].name);
     csv_writer w;
-    td_status st = path_in(path, sizeof path, dir, name, err);
+    td_status st = text_join_path(path, sizeof path, dir, name, err);
     if (!st)
         st = csv_writer_open(&w, path, err);
     if (st)
@@ -440,7 +432,7 @@ td_status cmpout_write(const cmp *c, const cmp_result *r, const cmpout_options *
     const html_info hi = {.title = o->title, .description = o->description,
                           .plot_error = out->plot_error};
     char path[PATH_MAX_];
-    st = path_in(path, sizeof path, o->dir, "report.html", err);
+    st = text_join_path(path, sizeof path, o->dir, "report.html", err);
     if (!st)
         st = html_report(path, o->dir, c, r, &hi, err);
     if (!st)

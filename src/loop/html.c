@@ -68,7 +68,8 @@ size_t html_base64(const unsigned char *in, size_t n, char *o)
 static void image(text_buf *b, const char *dir, const char *name, const char *alt)
 {
     char path[1400];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
+    if (text_join_path(path, sizeof path, dir, name, NULL))
+        return; /* a path that does not fit names no figure of ours */
     struct stat st;
     if (stat(path, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size <= 0 ||
         (unsigned long long)st.st_size > IMAGE_MAX)

@@ -58,14 +58,6 @@ static void sb_shell_quote(text_buf *b, const char *text)
 
 /* ---- files ----------------------------------------------------------------------------- */
 
-static td_status join(char *out, size_t n, const char *dir, const char *name, td_error *err)
-{
-    int k = snprintf(out, n, "%s/%s", dir, name);
-    if (k < 0 || (size_t)k >= n)
-        return td_fail(err, TD_ERR_INPUT, "%s/%s: path too long", dir, name);
-    return TD_OK;
-}
-
 static int is_file(const char *path)
 {
     struct stat st;
@@ -278,7 +270,7 @@ static void last_log_line(const char *dir, char *out, size_t n)
 {
     out[0] = '\0';
     char path[PLOT_PATH_MAX], *text = NULL;
-    if (join(path, sizeof path, dir, "plot.log", NULL) || read_text(path, &text, NULL))
+    if (text_join_path(path, sizeof path, dir, "plot.log", NULL) || read_text(path, &text, NULL))
         return;
     char *line = NULL;
     for (char *p = text; p;) {
@@ -303,7 +295,7 @@ static td_status run_script(const char *dir, const char *script, const text_buf 
     if (text->oom)
         return td_fail(err, TD_ERR_NOMEM, "out of memory");
     char path[PLOT_PATH_MAX];
-    td_status st = join(path, sizeof path, dir, script, err);
+    td_status st = text_join_path(path, sizeof path, dir, script, err);
     if (!st)
         st = csv_write_text_atomic(path, text->s, err);
     if (st)
@@ -316,7 +308,7 @@ static td_status run_script(const char *dir, const char *script, const text_buf 
                        path, dir, script);
     for (const char *const *p = pngs; *p; p++) {
         char png[PLOT_PATH_MAX];
-        if (!join(png, sizeof png, dir, *p, NULL))
+        if (!text_join_path(png, sizeof png, dir, *p, NULL))
             (void)unlink(png);
     }
     pid_t pid = fork();
@@ -360,7 +352,7 @@ static td_status run_script(const char *dir, const char *script, const text_buf 
     for (const char *const *p = pngs; *p; p++) {
         char png[PLOT_PATH_MAX];
         struct stat sst;
-        if (join(png, sizeof png, dir, *p, err))
+        if (text_join_path(png, sizeof png, dir, *p, err))
             return TD_ERR_INPUT;
         if (stat(png, &sst) != 0 || sst.st_size == 0)
             return td_fail(err, TD_ERR_IO, "%s: gnuplot drew nothing (see %s/plot.log)", png, dir);
@@ -679,7 +671,7 @@ static void gp_cyl_panel(text_buf *b, const char *col, int ncyl, const char *sty
 static td_status plot_run(const char *dir, td_error *err)
 {
     char path[PLOT_PATH_MAX];
-    td_status st = join(path, sizeof path, dir, "cycles.csv", err);
+    td_status st = text_join_path(path, sizeof path, dir, "cycles.csv", err);
     csv_table t;
     memset(&t, 0, sizeof t);
     if (!st)
@@ -849,7 +841,7 @@ static td_status sweep_load(const char *dir, sweep_info *S, td_error *err)
     S->fourth = "tc_rpm";
     S->fourth_label = "";
     char path[PLOT_PATH_MAX];
-    td_status st = join(path, sizeof path, dir, "sweep_summary.csv", err);
+    td_status st = text_join_path(path, sizeof path, dir, "sweep_summary.csv", err);
     if (st)
         return st;
     if (is_file(path)) {
@@ -858,7 +850,7 @@ static td_status sweep_load(const char *dir, sweep_info *S, td_error *err)
             return st;
         S->have_sum = 1;
     }
-    st = join(path, sizeof path, dir, "sweep_plot.ini", err);
+    st = text_join_path(path, sizeof path, dir, "sweep_plot.ini", err);
     if (st)
         return st;
     if (is_file(path)) {
@@ -962,7 +954,7 @@ static td_status plot_sweep_run(const char *dir, const sweep_info *S, td_error *
         const char *status = variant_status(S, label);
         char rel[PLOT_PATH_MAX], path[PLOT_PATH_MAX];
         if (snprintf(rel, sizeof rel, "%s/cycles.csv", label) >= (int)sizeof rel ||
-            join(path, sizeof path, dir, rel, NULL)) {
+            text_join_path(path, sizeof path, dir, rel, NULL)) {
             note_skip(&note, label, "path too long");
             continue;
         }

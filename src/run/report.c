@@ -1,6 +1,7 @@
 /* report_: CSV report files (see include/tdsim/report.h).  Column names, units and digits come
  * from the column table of record_.
  * Invariant: a report file exists under its name only when complete (temporary name + rename). */
+#include "tdsim/text.h"
 #include "tdsim/report.h"
 #include "tdsim/units.h"
 
@@ -200,7 +201,9 @@ td_status report_mkdir(const char *path, td_error *err)
 td_status report_remove(const char *dir, const char *name, td_error *err)
 {
     char path[1200];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
+    td_status st = text_join_path(path, sizeof path, dir, name, err);
+    if (st)
+        return st;
     if (unlink(path) != 0 && errno != ENOENT)
         return td_fail(err, TD_ERR_IO, "%s: cannot remove the earlier report: %s", path,
                        strerror(errno));
