@@ -1532,7 +1532,6 @@ static void test_section_parts(void **state)
     free(b);
 }
 
-/* Run every test. */
 /* text_join_path: dir/name exactly when it fits (the last byte for the terminator counted);
  * one byte short, an I/O error naming both parts, never a truncated path (it would name
  * another file). */
@@ -1545,8 +1544,10 @@ static void test_join_path(void **state)
     assert_string_equal(out, "out/a/b.csv");
     assert_int_equal(text_join_path(out, sizeof out, "out/ab", "b.csv", &err), TD_ERR_IO);
     assert_non_null(strstr(err.msg, "out/ab/b.csv: path too long"));
+    assert_string_equal(out, "");
 }
 
+/* Run every test. */
 int main(void)
 {
     const struct CMUnitTest tests[] = {

@@ -366,10 +366,12 @@ static void test_radiation_only_with_flame(void **state)
 
 /* Annand's radiation is this cycle's flame only: in the fired cylinder's compression, after IVC
  * and before the start of injection (local -120 to -30 deg; SOI at -22), its weight is 0 in every
- * cycle — from IVC until the next injection was decided the last cycle's event once read as a
+ * cycle, the first one's too — from IVC until the next injection was decided the last cycle's event once read as a
  * burning flame (all its fuel injected, none left in the chambers) — and 1 in the expansion
  * (20 to 90 deg, well past 1 % burned). */
 typedef struct flame_check {
+    double c_hi;   /* deg: the compression window checked ends here (before SOI) */
+    double lo, hi; /* deg: the expansion window checked */
     int compression, expansion, wrong;
 } flame_check;
 
@@ -381,10 +383,10 @@ static td_status on_flame(void *ctx, const record_sample *s, td_error *err)
     if (a >= 360)
         a -= 720;
     const double w = s->ws->co[0].flame;
-    if (a > -120 && a < -30) {
+    if (a > -120 && a < f->c_hi) {
         f->compression++;
         f->wrong += w != 0;
-    } else if (a > 20 && a < 90) {
+    } else if (a > f->lo && a < f->hi) {
         f->expansion++;
         f->wrong += w != 1;
     }
@@ -394,20 +396,37 @@ static td_status on_flame(void *ctx, const record_sample *s, td_error *err)
 static void test_flame_is_this_cycles(void **state)
 {
     (void)state;
-    flame_check f = {0};
+    flame_check f = {.c_hi = -30, .lo = 20, .hi = 90};
     const record_observer obs = {.ctx = &f, .sample = on_flame};
     const sim_options o = {.traces = 1, .observer = &obs};
     static const char *const sets[] = {"run.trace_step_deg=1", "run.until_periodic=false",
-                                       "run.cycles=3"};
+                                       "run.cycles=3", "run.trace_cycles=1,2,3"};
     sim_result r;
     td_error err;
-    assert_ok(tdcase_run("cases/single_cylinder_fired.ini", sets, 3, MODEL_TRANSIENT, &o, &r,
+    assert_ok(tdcase_run("cases/single_cylinder_fired.ini", sets, 4, MODEL_TRANSIENT, &o, &r,
                          &err), &err);
     sim_result_free(&r);
     print_message("%d compression and %d expansion samples, %d with the wrong flame weight\n",
                   f.compression, f.expansion, f.wrong);
-    assert_true(f.compression > 80 && f.expansion > 60);
+    assert_true(f.compression > 3 * 80 && f.expansion > 3 * 60); /* every cycle, the first too */
     assert_int_equal(f.wrong, 0);
+    /* a flame longer than half an engine cycle is still this cycle's: a start of injection at
+     * 90 deg bTDC and EVO 100 deg after BDC put the flame's end 370 deg after SOI; 271 - 279
+     * deg is 361 - 369 deg after it (valves closed until 280) */
+    static const char *const late[] = {"run.trace_step_deg=1", "run.until_periodic=false",
+                                       "run.cycles=2", "run.trace_cycles=1,2",
+                                       "injection.start_deg_btdc=90",
+                                       "exhaust_valve.open_deg_bbdc=-100"};
+    flame_check g = {.c_hi = -95, .lo = 271, .hi = 279};
+    const record_observer obs2 = {.ctx = &g, .sample = on_flame};
+    const sim_options o2 = {.traces = 1, .observer = &obs2};
+    assert_ok(tdcase_run("cases/single_cylinder_fired.ini", late, 6, MODEL_TRANSIENT, &o2, &r,
+                         &err), &err);
+    sim_result_free(&r);
+    print_message("late EVO: %d compression samples, %d 361-369 deg after SOI, %d with the wrong "
+                  "flame weight\n", g.compression, g.expansion, g.wrong);
+    assert_true(g.compression >= 2 * 20 && g.expansion >= 2 * 7);
+    assert_int_equal(g.wrong, 0);
 }
 
 /* The injection's start and duration columns give what direct mode was told (a start of 21.37

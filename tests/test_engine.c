@@ -8,6 +8,7 @@
 
 #include "tdsim/cli.h"
 #include "tdsim/crank.h"
+#include "tdsim/engine.h"
 #include "tdsim/csv.h"
 #include "tdsim/gov.h"
 #include "tdsim/kin.h"
@@ -366,6 +367,70 @@ static void test_bad_maps_and_keys(void **state)
     assert_non_null(strstr(r.err, "engine.firing_order: lists 5 cylinders"));
 }
 
+/* The running integrals are passive: no other state's rate reads them (the integrator leaves
+ * them out of its stiffness estimate, solve.h).  On the nominal engine with every model effect on
+ * that has states and the IDI engine allows (blow-by, crevice, intake heating, boost leak,
+ * combustion turbulence, fumigated fuel; ignition_delay's correlations are DI), at 48 angles over a cycle from the first-guess state, every
+ * passive state replaced by 3.7 y + 1e3 x its scale leaves every non-passive rate bit for bit the
+ * same; changing the time (not passive: a load schedule reads it) does change some. */
+static void test_integrals_are_passive(void **state)
+{
+    (void)state;
+    static const char *const sets[] = {
+        "effects.blowby=on", "effects.crevice=on", "effects.intake_heating=on",
+        "effects.boost_leak=on", "effects.combustion_turbulence=on", "effects.fumigated_fuel=on"};
+    td_params *P = load("cases/load_step_10_75.ini", sets, 6);
+    engine_model m;
+    engine_setup su = {0};
+    su.pi_lin = 0.98;
+    td_error err;
+    assert_ok(engine_init(&m, P, &su, &err), &err);
+    const size_t n = (size_t)m.ny;
+    double *y = calloc(n, sizeof *y), *z = calloc(n, sizeof *z);
+    double *dy = calloc(n, sizeof *dy), *dz = calloc(n, sizeof *dz);
+    engine_ws *ws = calloc(1, sizeof *ws);
+    engine_disc d;
+    assert_true(y && z && dy && dz && ws);
+    engine_initial_state(&m, 0, y, &d);
+    int npassive = 0, evaluated = 0, time_moves = 0;
+    for (size_t i = 0; i < n; i++)
+        npassive += engine_is_quadrature(&m, (int)i) && (int)i != m.iy_t;
+    for (int j = 0; j < 48; j++) {
+        const double phi = j * TD_4PI / 48 + 0.2385;
+        memcpy(z, y, n * sizeof *y);
+        for (size_t i = 0; i < n; i++)
+            if (engine_is_quadrature(&m, (int)i) && (int)i != m.iy_t)
+                z[i] = 3.7 * y[i] + 1e3 * engine_state_scale(&m, (int)i);
+        if (engine_rhs(&m, &d, ws, phi, y, dy))
+            continue;
+        assert_int_equal(engine_rhs(&m, &d, ws, phi, z, dz), 0);
+        evaluated++;
+        for (size_t i = 0; i < n; i++)
+            if (!engine_is_quadrature(&m, (int)i) || (int)i == m.iy_t)
+                if (memcmp(&dy[i], &dz[i], sizeof dy[i]) != 0) {
+                    char name[64];
+                    engine_state_name(&m, (int)i, name, sizeof name);
+                    fail_msg("the rate of %s reads a passive state at %.4f rad", name, phi);
+                }
+        memcpy(z, y, n * sizeof *y);
+        z[m.iy_t] = y[m.iy_t] + 2.385; /* past the load step: the load's torque changes */
+        if (engine_rhs(&m, &d, ws, phi, z, dz) == 0 && dz[m.iy_w] != dy[m.iy_w])
+            time_moves++;
+    }
+    print_message("%d states, %d passive; %d of 48 angles evaluated; time moved the speed's "
+                  "rate at %d\n", (int)n, npassive, evaluated, time_moves);
+    assert_true(npassive > 6 * 11);
+    assert_true(evaluated >= 40);
+    assert_true(time_moves > 0);
+    free(y);
+    free(z);
+    free(dy);
+    free(dz);
+    free(ws);
+    engine_free(&m);
+    free(P);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -377,6 +442,7 @@ int main(void)
         cmocka_unit_test(test_accelerated_vs_plain),
         cmocka_unit_test(test_full_load_curve_table2),
         cmocka_unit_test(test_stall_900_rigid),
+        cmocka_unit_test(test_integrals_are_passive),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

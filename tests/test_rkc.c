@@ -147,7 +147,7 @@ static void test_recoverable_rhs(void **state)
     rkc_free(r);
 }
 
-/* A passive state (a running integral: no rate depends on it) adds no eigenvalue, and marked as
+/* A passive state (a running integral: no other state's rate reads it) adds no eigenvalue, and marked as
  * such it changes nothing.  Stiff Prothero-Robinson (lambda 1e4) with a second state w' = g y, an
  * integral whose row in the scaled Jacobian is huge for g = 4.137e13 (as an engine's net-work
  * integral at a held speed that grew far past its scale): marked passive, the steps and stages are

@@ -231,4 +231,10 @@ void cyl_new_cycle(double *y);
  * block changed. */
 int cyl_end_cycle(double *y);
 
+/* 1 if the injection event inj belongs to the working cycle the cylinder is in at local angle
+ * theta (firing TDC at 0, the working cycle from the gas-exchange TDC at 2 pi) and global angle
+ * phi: it started after that cycle's gas-exchange TDC.  From IVC until the next injection is
+ * decided the event is still the last cycle's. */
+int cyl_event_this_cycle(double theta, double phi, const inj_event *inj);
+
 #endif

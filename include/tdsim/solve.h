@@ -61,7 +61,7 @@ typedef int (*solve_rhs_fn)(double phi, const double *y, double *dy, void *user)
 
 /* Create an integrator for n states from (phi0, y0).  scale[i] is the typical magnitude of y[i]
  * (absolute tolerance atol_scale * scale[i] in adaptive mode).  passive (NULL: none) flags with 1
- * the states no rate depends on (running integrals); RKC leaves them out of its spectral-radius
+ * the states no other state's rate reads (running integrals); RKC leaves them out of its spectral-radius
  * estimate, the other methods do not need it. */
 td_status solve_create(int n, solve_rhs_fn f, void *user, const solver_params *p, double phi0,
                        const double *y0, const double *scale, const unsigned char *passive,

@@ -235,7 +235,10 @@ int text_is_decimal(const char *s)
 td_status text_join_path(char *out, size_t n, const char *dir, const char *name, td_error *err)
 {
     const int k = snprintf(out, n, "%s/%s", dir, name);
-    if (k < 0 || (size_t)k >= n)
+    if (k < 0 || (size_t)k >= n) {
+        if (n)
+            out[0] = '\0'; /* no truncated path left behind */
         return td_fail(err, TD_ERR_IO, "%s/%s: path too long", dir, name);
+    }
     return TD_OK;
 }

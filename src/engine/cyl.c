@@ -171,23 +171,32 @@ double cyl_air_mass(const double *y, int idi)
     return a;
 }
 
+/* rad: an injection that started this close before the working cycle's start is its own
+ * (the event's angle and the cycle's boundary are located to this). */
+#define CYL_EPS_PHI 1e-9
+
 /* Share of a cycle's fuel burned at which its flame counts as established: the reports' ignition
  * (1 % burned), the weight of the radiation term rising linearly to 1 there. */
 #define FLAME_BURNED_SHARE 0.01
+
+int cyl_event_this_cycle(double theta, double phi, const inj_event *inj)
+{
+    /* the angle since this working cycle's start (its gas-exchange TDC, local 2 pi) */
+    const double since = theta >= TD_2PI ? theta - TD_2PI : theta + TD_2PI;
+    return phi - inj->phi_start <= since + CYL_EPS_PHI;
+}
 
 /* Annand's radiation is flame radiation (ht.h): during the closed part of the cycle, once the
  * cycle's fuel burns.  With no fuel carried between cycles (cyl_end_cycle) and none lost while
  * the valves are closed, what has burned so far is what was injected minus what is in the
  * chambers.  The injection must be this cycle's: from IVC until the next injection is decided
  * the event is still the last cycle's, all of whose fuel was injected and none is left in the
- * chambers, which read as a flame through the compression.  This cycle's flame lies within half
- * an engine cycle after its start of injection (its EVO comes well before), the last one's
- * further back. */
+ * chambers, which read as a flame through the compression. */
 static double flame_weight(const cyl_model *c, double theta, double phi, const inj_event *inj,
                            double Mi, const double *y)
 {
     if (!(inj->mass > 0) || valve_is_open(&c->iv, theta) || valve_is_open(&c->ev, theta) ||
-        !(phi - inj->phi_start < TD_2PI))
+        !cyl_event_this_cycle(theta, phi, inj))
         return 0;
     const double burned = Mi - (y[CYL_U_PC] + y[CYL_X_PC] + y[CYL_U_MC] + y[CYL_X_MC]);
     const double w = burned / (FLAME_BURNED_SHARE * inj->mass);

@@ -252,7 +252,7 @@ static void ff_combustion(const effect_run *r, effect_cyl *e)
     /* the pilot's flame of this cycle: the weight counts the injection event's fuel, and before
      * this cycle's injection decision the event is still the last cycle's */
     const inj_event *inj = e->in->inj;
-    const double flame = e->phi - inj->phi_start < TD_2PI ? e->v->flame : 0;
+    const double flame = cyl_event_this_cycle(e->theta, e->phi, inj) ? e->v->flame : 0;
     ds[FF_TAU] = flame * e->omega;
     double x = s[FF_TAU] / p->dur;
     if (!(x > 0) || !(flame > 0))

@@ -352,8 +352,9 @@ static td_status run_script(const char *dir, const char *script, const text_buf 
     for (const char *const *p = pngs; *p; p++) {
         char png[PLOT_PATH_MAX];
         struct stat sst;
-        if (text_join_path(png, sizeof png, dir, *p, err))
-            return TD_ERR_INPUT;
+        const td_status js = text_join_path(png, sizeof png, dir, *p, err);
+        if (js)
+            return js;
         if (stat(png, &sst) != 0 || sst.st_size == 0)
             return td_fail(err, TD_ERR_IO, "%s: gnuplot drew nothing (see %s/plot.log)", png, dir);
     }

@@ -22,7 +22,7 @@ struct rkc {
     void *user;
     rkc_config c;
     double *atol, *scale;
-    unsigned char *passive;      /* no rate depends on these (n flags, all 0 if none) */
+    unsigned char *passive;      /* no active state's rate depends on these (n flags) */
     double t, h;                 /* current point, next step size (0: to be chosen) */
     double *y, *fy;              /* state and F(y) at t */
     int fy_ok;
@@ -108,7 +108,8 @@ void rkc_reset(rkc *r, double t, const double *y)
 
 /* Spectral radius of dF/dy at (t, y) by a nonlinear power iteration on difference quotients in
  * the states' scales (eigenvalues do not change under the diagonal scaling), on the active states
- * only (the passive ones' columns are zero: the active block holds every nonzero eigenvalue). */
+ * only (no active rate reads a passive state, so the Jacobian is block lower-triangular with the
+ * passive block nilpotent at most: the active block holds every nonzero eigenvalue). */
 static int estimate_rho(rkc *r)
 {
     const int n = r->n;

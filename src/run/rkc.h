@@ -10,9 +10,11 @@
  * of stable step grows only as sqrt(rho h).  The spectral radius rho of the Jacobian is estimated
  * by a nonlinear power iteration on difference quotients (in the states' own scales), refreshed
  * every RKC_RHO_EVERY steps and after a rejected step.  Passive states (running integrals: no
- * rate depends on them) are left out of it: their Jacobian columns are zero, so they add no
- * eigenvalue, but their rows would add to the norm the iteration measures (an engine's net-work
- * integral at a held speed grows without bound and took the estimate, and the stages, with it).
+ * active state's rate reads them; one integral may read another) are left out of it: the
+ * Jacobian is then block lower-triangular with a nilpotent passive block, so they add no nonzero
+ * eigenvalue, but their rows add to the norm the iteration measures (an engine's net-work
+ * integral at a held speed grows without bound, turned the direction into itself and left the
+ * perturbation on the physical states below their rounding: the estimate became noise).
  *
  * Stages (s >= 2, w0 = 1 + eps/s^2, w1 = T_s'(w0)/T_s''(w0), b_j = T_j''(w0)/T_j'(w0)^2,
  * b_0 = b_1 = b_2, a_j = 1 - b_j T_j(w0)):
@@ -43,7 +45,7 @@ typedef struct rkc_config {
     double rtol;
     const double *atol;   /* n absolute tolerances */
     const double *scale;  /* n typical magnitudes (the power iteration works in these units) */
-    const unsigned char *passive; /* n flags: 1 for a state no rate depends on (NULL: none) */
+    const unsigned char *passive; /* n flags: 1 for a state no active rate reads (NULL: none) */
     double max_step;
     long max_steps;       /* per rkc_advance call */
     int max_stages;
