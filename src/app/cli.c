@@ -11,6 +11,7 @@
 #include "tdsim/cfg.h"
 #include "tdsim/cmp.h"
 #include "tdsim/cmpout.h"
+#include "tdsim/diag.h"
 #include "tdsim/error.h"
 #include "tdsim/fxlib.h"
 #include "tdsim/meas.h"
@@ -215,6 +216,43 @@ static const char *const usage_calibrate =
     "  --no-plots     do not draw plots\n"
     "  --quiet        no progress messages on stderr\n";
 
+static const char *const usage_diagnose =
+    "usage: tdsim diagnose CASE.ini [--effects LIST] [--exclude LIST] [--candidates effects|params|all]\n"
+    "                               [--refit] [--top N] [-j N] [--out DIR] [--set S.K=V]...\n"
+    "                               [--no-plots] [--quiet]\n"
+    "\n"
+    "Which physical effect is missing, or which constant is wrong.  The candidates are the effects\n"
+    "of the library (tdsim effects: switched on, their fit parameters from their off values) and\n"
+    "the registered fit constants (tdsim params: PARAM_FIT keys, per cylinder on an engine of\n"
+    "several).  Baseline: the case's comparison (with --refit its [calibrate] params fitted first,\n"
+    "and with every candidate).  Screening: a score test of every candidate from one Jacobian of\n"
+    "the residuals; fits (NLopt) of the N best (--top, default 3); the likelihood-ratio p-value\n"
+    "(chi-square, with the 50:50 boundary mixture for a parameter whose off value is its bound),\n"
+    "Bonferroni-corrected over the candidates screened, at the level 0.05; ranking by Delta AIC.\n"
+    "A candidate is significant when its p-value is below the level and its fit leaves noise-like\n"
+    "residuals (chi^2/dof below the 99.9 % point); two whose Delta AIC differ by less than 2 are\n"
+    "not distinguishable, and probe runs name the measurement that would separate them.  When\n"
+    "nothing explains the error, the residual signature says where it sits and what it grows\n"
+    "with.  Writes into DIR (default out/<case name>/diagnose):\n"
+    "  diagnosis.csv        rank, candidate, kind, params, chi2_before, chi2_after, delta_aic,\n"
+    "                       p_value, explained_pct, improved_where, verdict, delta_chi2,\n"
+    "                       delta_bic, p_raw, screen_delta_chi2, fitted_values\n"
+    "  with_NAME.ini        the case with candidate NAME switched on and fitted (tdsim compare)\n"
+    "  before/, with_NAME/  tdsim compare's files at the base point and with the top three\n"
+    "  report.html          the verdict, the table, before/after overlays of the top three\n"
+    "and prints the table and the verdict.\n"
+    "\n"
+    "  --effects LIST     only these effects (comma or blank separated)\n"
+    "  --exclude LIST     leave out these effects or keys\n"
+    "  --candidates WHAT  effects, params or all (default all)\n"
+    "  --refit            fit the case's [calibrate] params first and jointly with each candidate\n"
+    "  --top N            candidates fitted (1..20; default 3)\n"
+    "  --out DIR          output directory\n"
+    "  -j N, -jN          model runs at once (1..64; default: all processors)\n"
+    "  --set S.K=V        override a parameter after the files are read (repeatable)\n"
+    "  --no-plots         do not draw plots\n"
+    "  --quiet            no progress messages on stderr\n";
+
 static const char *const usage_check =
     "usage: tdsim check CASE.ini [--set SECTION.KEY=VALUE]...\n"
     "\n"
@@ -250,7 +288,8 @@ enum {
     OPT_BASELINE = 1 << 9, /* --baseline "S.K=V;S.K=V" */
     OPT_WARM = 1 << 10,   /* --warm-from S.K=V */
     OPT_RESUME = 1 << 11, /* --resume */
-    OPT_CSV = 1 << 12     /* --csv */
+    OPT_CSV = 1 << 12,    /* --csv */
+    OPT_DIAG = 1 << 13    /* --effects LIST --exclude LIST --candidates WHAT --refit --top N */
 };
 
 /* A command: its name, the options it takes, what its one argument is (NULL: none required,
@@ -270,6 +309,8 @@ static const cli_command commands[] = {
      &usage_compare},
     {"calibrate", OPT_JOBS | OPT_OUT | OPT_SET | OPT_RESUME | OPT_NO_PLOTS | OPT_QUIET,
      "a case file", &usage_calibrate},
+    {"diagnose", OPT_JOBS | OPT_OUT | OPT_SET | OPT_DIAG | OPT_NO_PLOTS | OPT_QUIET, "a case file",
+     &usage_diagnose},
     {"bench", OPT_CYCLES | OPT_SET | OPT_REFERENCE | OPT_BASELINE | OPT_WARM, "a case file",
      &usage_bench},
     {"check", OPT_SET, "a case file", &usage_check},
@@ -288,6 +329,8 @@ typedef struct cli_args {
     int traces, plots, quiet, plain, cycles, jobs, reference, resume, csv;
     const char *baseline;  /* bench: "S.K=V;S.K=V" */
     const char *warm_from; /* bench: S.K=V */
+    const char *effects, *exclude; /* diagnose */
+    int candidates, refit, top;
 } cli_args;
 
 /* Print "tdsim: WHAT ARG" and the help hint; return the usage exit status. */
@@ -319,7 +362,7 @@ static void option_list(unsigned options, char *buf, size_t n)
                  {OPT_NO_PLOTS, "--no-plots"}, {OPT_QUIET, "--quiet"},
                  {OPT_REFERENCE, "--reference"}, {OPT_BASELINE, "--baseline"},
                  {OPT_WARM, "--warm-from"}, {OPT_RESUME, "--resume"},
-                 {OPT_CSV, "--csv"}};
+                 {OPT_CSV, "--csv"}, {OPT_DIAG, "--effects --exclude --candidates --refit --top"}};
     size_t used = 0;
     buf[0] = '\0';
     for (size_t i = 0; i < sizeof names / sizeof names[0] && used < n; i++) {
@@ -364,6 +407,9 @@ static unsigned option_of(const char *s)
         return OPT_RESUME;
     if (strcmp(s, "--csv") == 0)
         return OPT_CSV;
+    if (strcmp(s, "--effects") == 0 || strcmp(s, "--exclude") == 0 ||
+        strcmp(s, "--candidates") == 0 || strcmp(s, "--refit") == 0 || strcmp(s, "--top") == 0)
+        return OPT_DIAG;
     return 0;
 }
 
@@ -436,6 +482,30 @@ static int parse_args(int argc, char **argv, int first, cli_args *a, FILE *err)
         case OPT_REFERENCE: a->reference = 1; break;
         case OPT_RESUME: a->resume = 1; break;
         case OPT_CSV: a->csv = 1; break;
+        case OPT_DIAG:
+            if (strcmp(s, "--refit") == 0) {
+                a->refit = 1;
+                break;
+            }
+            if (i + 1 >= argc)
+                return usage_error(err, s, "needs a value");
+            if (strcmp(s, "--effects") == 0) {
+                a->effects = argv[++i];
+            } else if (strcmp(s, "--exclude") == 0) {
+                a->exclude = argv[++i];
+            } else if (strcmp(s, "--top") == 0) {
+                if (parse_count(argv[++i], 1, 20, &a->top) != 0)
+                    return usage_error(err, "--top must be a count (1..20), got", argv[i]);
+            } else {
+                const char *w = argv[++i];
+                a->candidates = strcmp(w, "effects") == 0  ? DIAG_CAND_EFFECTS
+                                : strcmp(w, "params") == 0 ? DIAG_CAND_PARAMS
+                                : strcmp(w, "all") == 0    ? DIAG_CAND_ALL
+                                                           : -1;
+                if (a->candidates < 0)
+                    return usage_error(err, "--candidates must be effects, params or all, got", w);
+            }
+            break;
         case OPT_BASELINE:
         case OPT_WARM:
             if (i + 1 >= argc || !argv[i + 1][0] || !strchr(argv[i + 1], '='))
@@ -1242,6 +1312,121 @@ static int cmd_calibrate(const cli_args *a, const volatile int *intr, FILE *out,
     return rc;
 }
 
+/* ---------------------------------------------------------------- tdsim diagnose */
+
+static void diag_progress(void *ctx, const char *stage, int done, int total)
+{
+    progress_ctx *p = ctx;
+    if (strcmp(stage, "screening") == 0) {
+        if (done == total || isatty(fileno(p->err))) {
+            fprintf(p->err, "%stdsim: screening %d of %d%s", isatty(fileno(p->err)) ? "\r" : "",
+                    done, total, done == total || !isatty(fileno(p->err)) ? "\n" : "");
+            fflush(p->err);
+        }
+    } else if (done == 0) {
+        fprintf(p->err, "tdsim: %s\n", stage);
+    } else {
+        fprintf(p->err, "tdsim: fitting %s (%d of %d)\n", stage, done, total);
+    }
+}
+
+static void print_diagnosis(FILE *out, const diag_result *r, const char *dir)
+{
+    fprintf(out, "diagnosed: %d candidates screened against %zu values with a sigma", r->screened,
+            r->m);
+    if (r->nbase)
+        fprintf(out, "; base refitted (%d parameter%s): chi2 %.6g -> %.6g", r->nbase,
+                r->nbase == 1 ? "" : "s", r->chi2_case, r->chi2_base);
+    else
+        fprintf(out, "; chi2 %.6g", r->chi2_base);
+    fprintf(out, ", chi2/dof %.4g\n", r->chi2_base / r->dof_base);
+    fprintf(out, "%4s  %-32s %-10s %12s %10s %10s %9s  %s\n", "rank", "candidate", "kind",
+            "chi2_after", "delta_aic", "p_value", "explained", "verdict");
+    for (int c = 0; c < r->ncand && c < 10; c++) {
+        const diag_candidate *d = &r->cand[c];
+        if (d->verdict == DIAG_NOT_APPLICABLE)
+            continue;
+        if (d->fitted)
+            fprintf(out, "%4d  %-32s %-10s %12.6g %10.4g %10.3g %8.0f%%  %s\n", c + 1, d->name,
+                    d->kind == DIAG_PARAM ? "parameter" : "effect", d->chi2_after, d->delta_aic,
+                    d->p_value, d->explained_pct, diag_verdict_name(d->verdict));
+        else
+            fprintf(out, "%4d  %-32s %-10s %12s %10s %10s %9s  screened (score %.4g)\n", c + 1,
+                    d->name, d->kind == DIAG_PARAM ? "parameter" : "effect", "-", "-", "-", "-",
+                    d->score);
+    }
+    for (int c = 0; c < r->ncand && c < 3; c++)
+        if (r->cand[c].fitted && r->cand[c].improved[0])
+            fprintf(out, "  %s improved: %s\n", r->cand[c].name, r->cand[c].improved);
+    fprintf(out, "verdict: %s\n", r->verdict);
+    if (r->separate[0])
+        fprintf(out, "to separate them: %s\n", r->separate);
+    if (r->signature[0])
+        fprintf(out, "residual signature: %s\n", r->signature);
+    fprintf(out, "time: %.1f s (screening %.1f s, fits %.1f s), %d evaluations\n", r->time_total,
+            r->time_screen, r->time_fits, r->evaluations);
+    fprintf(out, "files (%s/): diagnosis.csv report.html before/", dir);
+    for (int c = 0; c < r->ncand; c++)
+        if (r->cand[c].fitted && r->cand[c].delta_chi2 > 0)
+            fprintf(out, " with_%s.ini", r->cand[c].name);
+    fputc('\n', out);
+}
+
+/* tdsim diagnose: which effect is missing. */
+static int cmd_diagnose(const cli_args *a, const volatile int *intr, FILE *out, FILE *err)
+{
+    sweep_case *P = NULL;
+    cfg *c = NULL;
+    int rc = load_case(a, &P, &c, err);
+    if (rc)
+        return rc;
+    const calfit_case *cc = (const calfit_case *)P;
+    char dir[1024];
+    if (a->out_dir) {
+        snprintf(dir, sizeof dir, "%s", a->out_dir);
+    } else {
+        default_out_dir(dir, sizeof dir, P, c);
+        strncat(dir, "/diagnose", sizeof dir - strlen(dir) - 1);
+    }
+    td_error e;
+    td_error_clear(&e);
+    model *m = NULL;
+    diag_result r;
+    memset(&r, 0, sizeof r);
+    td_status st = TD_OK;
+    if (meas_count(&cc->mc) == 0)
+        st = td_fail(&e, TD_ERR_INPUT, "%s names no measurement: add a [measurement.NAME] section "
+                     "with file and kind (see tdsim params measurement)", a->case_path);
+    if (!st)
+        st = report_mkdir(dir, &e);
+    if (!st)
+        st = model_create(&P->c, c, &m, &e);
+    progress_ctx pc = {err};
+    const diag_options o = {.jobs = a->jobs, .refit = a->refit, .candidates = a->candidates,
+                            .effects = a->effects, .exclude = a->exclude, .top = a->top,
+                            .interrupt = intr, .progress = a->quiet ? NULL : diag_progress,
+                            .progress_ctx = &pc};
+    if (!st)
+        st = diag_run(cc, c, m, &o, &r, &e);
+    if (!st) {
+        char label[256];
+        const char *name = P->c.case_.name[0] ? P->c.case_.name : cfg_case_name(c);
+        st = diag_write(&r, dir, a->case_path, text_dir_label(label, sizeof label, name),
+                        a->plots, &e);
+    }
+    if (st) {
+        fprintf(err, "tdsim: %s\n", e.msg);
+        rc = td_status_exit_code(st);
+    } else {
+        print_diagnosis(out, &r, dir);
+    }
+    diag_result_free(&r);
+    model_free(m);
+    cfg_free(c);
+    free(P);
+    return rc;
+}
+
 /* tdsim check: load and validate the case, the data files it names and an engine built from
  * it (and a sweep's variants); run nothing. */
 static int cmd_check(const cli_args *a, FILE *out, FILE *err)
@@ -1342,6 +1527,8 @@ int cli_main(int argc, char **argv, const volatile int *interrupt, FILE *out, FI
         return cmd_compare(&a, interrupt, out, err);
     if (strcmp(cmd, "calibrate") == 0)
         return cmd_calibrate(&a, interrupt, out, err);
+    if (strcmp(cmd, "diagnose") == 0)
+        return cmd_diagnose(&a, interrupt, out, err);
     if (strcmp(cmd, "bench") == 0)
         return cmd_bench(&a, interrupt, out, err);
     return cmd_run(&a, interrupt, out, err, strcmp(cmd, "steady") == 0);

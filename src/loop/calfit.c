@@ -12,6 +12,7 @@
  * compares other values is a bad point, not a silently shuffled vector.
  */
 #include "tdsim/calfit.h"
+#include "tdsim/fxlib.h"
 #include "tdsim/cfg.h"
 #include "tdsim/text.h"
 
@@ -294,7 +295,9 @@ static td_status resolve_key(const calfit_case *cc, const param_registry *reg, c
         return td_fail(err, TD_ERR_INPUT, "%s: '%s' is not a registered key (tdsim params "
                        "lists them)%s", at, q, close);
     }
-    *meas_side = eb->sec == &meas_param_section;
+    /* a measurement's key, or a measurement effect's (tdc_offset.shift_deg: a diagnosis's
+     * candidate), acts on the processing only */
+    *meas_side = eb->sec == &meas_param_section || fxlib_is_measurement_key(name);
     if (!*meas_side && !model_section(eb->sec))
         return td_fail(err, TD_ERR_INPUT, "%s: '%s' is a key of [%s], not of the model or a "
                        "measurement: it cannot be fitted", at, q, eb->sec->name);

@@ -1,0 +1,1309 @@
+/* diag_: which physical effect is missing (see diag.h for the method and its sources). */
+#include "tdsim/diag.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include "tdsim/calout.h"
+#include "tdsim/case.h"
+#include "tdsim/cmpout.h"
+#include "tdsim/effect.h"
+#include "tdsim/fxlib.h"
+#include "tdsim/param.h"
+#include "tdsim/report.h"
+#include "tdsim/units.h"
+
+#define SET_MAX (CALIB_NAME_MAX + 48)
+#define NOISE_Z 3.09            /* the 99.9 % normal quantile of the chi^2/dof band */
+#define SCREEN_STEP 0.01        /* forward-difference step, fraction of a parameter's range */
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+const char *diag_kind_name(int kind)
+{
+    return kind == DIAG_EFFECT ? "effect" : kind == DIAG_MEAS_EFFECT ? "measurement effect"
+                                                                     : "parameter";
+}
+
+const char *diag_verdict_name(int v)
+{
+    static const char *const n[] = {"screened", "not significant", "partial", "significant",
+                                    "not applicable"};
+    return v >= 0 && v <= 4 ? n[v] : "?";
+}
+
+/* ---------------------------------------------------------------- chi-square */
+
+/* The regularised lower incomplete gamma P(a, x) (series) or upper Q (continued fraction),
+ * Abramowitz & Stegun 6.5.29 and 6.5.31. */
+static double gamma_q(double a, double x)
+{
+    if (x <= 0)
+        return 1.0;
+    const double lg = lgamma(a);
+    if (x < a + 1) {
+        double sum = 1.0 / a, term = sum, ap = a;
+        for (int n = 0; n < 10000; n++) {
+            ap += 1;
+            term *= x / ap;
+            sum += term;
+            if (fabs(term) < fabs(sum) * 1e-16)
+                break;
+        }
+        return 1.0 - sum * exp(-x + a * log(x) - lg);
+    }
+    /* Lentz's continued fraction */
+    double b = x + 1 - a, c = 1e300, d = 1 / b, h = d;
+    for (int i = 1; i < 10000; i++) {
+        const double an = -i * (i - a);
+        b += 2;
+        d = an * d + b;
+        if (fabs(d) < 1e-300)
+            d = 1e-300;
+        c = b + an / c;
+        if (fabs(c) < 1e-300)
+            c = 1e-300;
+        d = 1 / d;
+        const double del = d * c;
+        h *= del;
+        if (fabs(del - 1) < 1e-16)
+            break;
+    }
+    return exp(-x + a * log(x) - lg) * h;
+}
+
+double diag_chi2_sf(double x, int k)
+{
+    if (k < 1 || isnan(x))
+        return NAN;
+    if (x <= 0)
+        return 1.0;
+    return gamma_q(0.5 * k, 0.5 * x);
+}
+
+double diag_lr_pvalue(double x, int p, int q)
+{
+    if (p < 1 || q < 0 || q > p || isnan(x))
+        return NAN;
+    if (x <= 0)
+        return 1.0;
+    double s = 0, binom = 1;
+    for (int i = 0; i <= q; i++) {
+        const int k = p - q + i;
+        if (k > 0)
+            s += binom * diag_chi2_sf(x, k);
+        binom = binom * (q - i) / (i + 1);
+    }
+    return s / ldexp(1.0, q);
+}
+
+/* ---------------------------------------------------------------- candidates */
+
+static int in_list(const char *list, const char *name)
+{
+    if (!list)
+        return 0;
+    const size_t n = strlen(name);
+    for (const char *s = list; *s;) {
+        while (*s == ' ' || *s == ',' || *s == '\t')
+            s++;
+        const size_t w = strcspn(s, " ,\t");
+        if (w == n && strncmp(s, name, n) == 0)
+            return 1;
+        s += w;
+    }
+    return 0;
+}
+
+static int is_base_key(const diag_result *r, const char *key)
+{
+    for (int j = 0; j < r->nbase; j++)
+        if (strcmp(r->base_key[j], key) == 0)
+            return 1;
+    return 0;
+}
+
+static void add_effects(const effect_list *l, int kind, const diag_options *o, diag_result *r)
+{
+    for (int i = 0; i < l->n && r->ncand < DIAG_MAX_CAND; i++) {
+        const effect_desc *d = l->fx[i];
+        if (d->nfit < 1 || (o->effects && !in_list(o->effects, d->name)) ||
+            in_list(o->exclude, d->name))
+            continue;
+        diag_candidate *c = &r->cand[r->ncand];
+        memset(c, 0, sizeof *c);
+        snprintf(c->name, sizeof c->name, "%s", d->name);
+        c->kind = kind;
+        snprintf(c->set, sizeof c->set, "effects.%s=on", d->name);
+        for (int k = 0; k < d->nfit && c->np < DIAG_MAX_P; k++) {
+            const effect_fit *f = &d->fit[k];
+            snprintf(c->key[c->np], DIAG_NAME, "%s.%s", d->name, f->key);
+            c->off[c->np] = f->off;
+            c->lower[c->np] = f->lower;
+            c->upper[c->np] = f->upper;
+            c->one_sided[c->np] = f->off <= f->lower || f->off >= f->upper;
+            c->np++;
+        }
+        r->ncand++;
+    }
+}
+
+/* A model section (not [case], [run], a sweep's, a measurement's or [calibrate]). */
+static int model_section_name(const char *s)
+{
+    static const char *const no[] = {"case", "run", "solver", "steady", "sweep", "calibrate",
+                                     "measurement", "effects", "output"};
+    for (size_t i = 0; i < sizeof no / sizeof no[0]; i++)
+        if (strcmp(s, no[i]) == 0)
+            return 0;
+    return 1;
+}
+
+static void add_params(const calfit_case *cc, const diag_options *o, diag_result *r)
+{
+    param_registry reg = {.n = 0};
+    calfit_case_registry(&reg);
+    const int ncyl = cc->mc.sc.c.model.engine.n_cyl;
+    for (size_t b = 0; b < reg.n; b++) {
+        const param_section *s = reg.b[b].sec;
+        if (s->family_max > 0 || !model_section_name(s->name))
+            continue;
+        for (size_t k = 0; k < s->n; k++) {
+            const param_desc *d = &s->params[k];
+            if (!(d->flags & PARAM_FIT) || (d->type != PARAM_REAL && d->type != PARAM_REAL_CYL))
+                continue;
+            const int per = d->type == PARAM_REAL_CYL && ncyl > 1;
+            for (int cyl = 0; cyl < (per ? ncyl : 1) && r->ncand < DIAG_MAX_CAND; cyl++) {
+                char key[DIAG_NAME];
+                if (per)
+                    snprintf(key, sizeof key, "%s.%s_cyl%d", s->name, d->key, cyl + 1);
+                else
+                    snprintf(key, sizeof key, "%s.%s", s->name, d->key);
+                if (is_base_key(r, key) || in_list(o->exclude, key))
+                    continue;
+                double v = NAN;
+                if (param_get_user(cc, &reg.b[b], d, d->type == PARAM_REAL_CYL ? cyl : -1, &v,
+                                   NULL) != TD_OK || !isfinite(v) || v == 0)
+                    continue;
+                double lo = fmin(0.6 * v, 1.6 * v), hi = fmax(0.6 * v, 1.6 * v);
+                const double eps = 1e-9 * (fabs(v) + 1);
+                lo = fmax(lo, d->min + ((d->flags & PARAM_MIN_EXCL) ? eps : 0));
+                hi = fmin(hi, d->max - ((d->flags & PARAM_MAX_EXCL) ? eps : 0));
+                if (!(lo < v && v < hi))
+                    continue;
+                diag_candidate *c = &r->cand[r->ncand++];
+                memset(c, 0, sizeof *c);
+                snprintf(c->name, sizeof c->name, "%s", key);
+                c->kind = DIAG_PARAM;
+                c->np = 1;
+                snprintf(c->key[0], DIAG_NAME, "%s", key);
+                c->off[0] = v;
+                c->lower[0] = lo;
+                c->upper[0] = hi;
+            }
+        }
+    }
+}
+
+/* ---------------------------------------------------------------- evaluations */
+
+/* The weighted residuals of a comparison (those with a sigma and a weight), m of them. */
+static size_t weighted(const cmp_result *res, double *r, size_t m)
+{
+    size_t k = 0;
+    for (size_t i = 0; i < res->nres; i++) {
+        const cmp_residual *e = &res->res[i];
+        if (!(e->sigma > 0 && e->weight > 0))
+            continue;
+        if (r && k < m)
+            r[k] = e->value * sqrt(e->weight);
+        k++;
+    }
+    return k;
+}
+
+typedef struct evaluator {
+    const cmp *cm;
+    const volatile int *interrupt;
+    char base[CALIB_MAX_PARAMS][SET_MAX];
+    int nbase;
+    size_t m;
+} evaluator;
+
+/* Run the comparison with the base point and extra sets; r (m) its weighted residuals; keep
+ * (may be NULL) receives the comparison. */
+static td_status evaluate(const evaluator *ev, const char *const *extra, size_t nextra, int jobs,
+                          double *r, double *chi2, cmp_result *keep, td_error *err)
+{
+    const char *sets[CALIB_MAX_PARAMS + 16];
+    size_t n = 0;
+    for (int j = 0; j < ev->nbase; j++)
+        sets[n++] = ev->base[j];
+    for (size_t j = 0; j < nextra && n < sizeof sets / sizeof sets[0]; j++)
+        sets[n++] = extra[j];
+    cmp_result res;
+    memset(&res, 0, sizeof res);
+    const cmp_options co = {.jobs = jobs, .sets = sets, .nsets = n, .interrupt = ev->interrupt};
+    td_status st = cmp_evaluate(ev->cm, &co, &res, err);
+    if (!st && weighted(&res, NULL, 0) != ev->m)
+        st = td_fail(err, TD_ERR_INPUT, "the comparison gave %zu values with a sigma, not %zu",
+                     weighted(&res, NULL, 0), ev->m);
+    if (!st) {
+        weighted(&res, r, ev->m);
+        double s = 0;
+        for (size_t i = 0; i < ev->m; i++)
+            s += r[i] * r[i];
+        if (chi2)
+            *chi2 = s;
+        if (!isfinite(s))
+            st = td_fail(err, TD_ERR_PHYSICS, "a residual is not finite");
+    }
+    if (!st && keep)
+        *keep = res;
+    else
+        cmp_result_free(&res);
+    return st;
+}
+
+/* One column of the screening Jacobian. */
+typedef struct column {
+    int cand, par;              /* cand -1: base parameter par */
+    char set[2][SET_MAX];
+    int nset;
+    double h;                   /* the step, user units */
+    double *J;                  /* m */
+    int ok;
+    char msg[TD_ERROR_MSG_MAX];
+} column;
+
+typedef struct pool {
+    const evaluator *ev;
+    const double *r0;
+    column *col;
+    int ncol, next, done;
+    pthread_mutex_t mu;
+    const diag_options *o;
+} pool;
+
+static void *worker(void *arg)
+{
+    pool *P = arg;
+    for (;;) {
+        pthread_mutex_lock(&P->mu);
+        const int i = P->next++;
+        pthread_mutex_unlock(&P->mu);
+        if (i >= P->ncol || (P->ev->interrupt && *P->ev->interrupt))
+            break;
+        column *c = &P->col[i];
+        const char *s[2] = {c->set[0], c->set[1]};
+        td_error e;
+        td_error_clear(&e);
+        c->ok = evaluate(P->ev, s, (size_t)c->nset, 1, c->J, NULL, NULL, &e) == TD_OK;
+        if (c->ok)
+            for (size_t k = 0; k < P->ev->m; k++)
+                c->J[k] = (c->J[k] - P->r0[k]) / c->h;
+        else
+            snprintf(c->msg, sizeof c->msg, "%s", e.msg);
+        pthread_mutex_lock(&P->mu);
+        const int d = ++P->done;
+        if (P->o->progress)
+            P->o->progress(P->o->progress_ctx, "screening", d, P->ncol);
+        pthread_mutex_unlock(&P->mu);
+    }
+    return NULL;
+}
+
+/* ---------------------------------------------------------------- linear algebra */
+
+static double dot(const double *a, const double *b, size_t m)
+{
+    double s = 0;
+    for (size_t i = 0; i < m; i++)
+        s += a[i] * b[i];
+    return s;
+}
+
+/* Orthonormalise the columns Q (m x n, column-major, in place) by modified Gram-Schmidt;
+ * returns the rank (columns of zero norm are dropped to the end). */
+static int orthonormalise(double *Q, int n, size_t m)
+{
+    int k = 0;
+    for (int j = 0; j < n; j++) {
+        double *q = Q + (size_t)j * m;
+        const double n0 = sqrt(dot(q, q, m));
+        for (int i = 0; i < k; i++) {
+            const double *p = Q + (size_t)i * m;
+            const double a = dot(p, q, m);
+            for (size_t t = 0; t < m; t++)
+                q[t] -= a * p[t];
+        }
+        const double nn = sqrt(dot(q, q, m));
+        if (!(nn > 1e-9 * n0) || n0 == 0)
+            continue;
+        double *dst = Q + (size_t)k * m;
+        for (size_t t = 0; t < m; t++)
+            dst[t] = q[t] / nn;
+        k++;
+    }
+    return k;
+}
+
+/* v -= Q Q' v over the k orthonormal columns of Q. */
+static void project_out(const double *Q, int k, double *v, size_t m)
+{
+    for (int i = 0; i < k; i++) {
+        const double *q = Q + (size_t)i * m;
+        const double a = dot(q, v, m);
+        for (size_t t = 0; t < m; t++)
+            v[t] -= a * q[t];
+    }
+}
+
+/* Solve the n x n system A x = b (Gaussian elimination with partial pivoting; A, b destroyed);
+ * returns 0, or -1 when singular. */
+static int solve_small(int n, double *A, double *b, double *x)
+{
+    for (int c = 0; c < n; c++) {
+        int p = c;
+        for (int i = c + 1; i < n; i++)
+            if (fabs(A[i * n + c]) > fabs(A[p * n + c]))
+                p = i;
+        if (!(fabs(A[p * n + c]) > 1e-300))
+            return -1;
+        for (int j = 0; j < n; j++) {
+            const double t = A[c * n + j];
+            A[c * n + j] = A[p * n + j];
+            A[p * n + j] = t;
+        }
+        const double t = b[c];
+        b[c] = b[p];
+        b[p] = t;
+        for (int i = c + 1; i < n; i++) {
+            const double f = A[i * n + c] / A[c * n + c];
+            for (int j = c; j < n; j++)
+                A[i * n + j] -= f * A[c * n + j];
+            b[i] -= f * b[c];
+        }
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double s = b[i];
+        for (int j = i + 1; j < n; j++)
+            s -= A[i * n + j] * x[j];
+        x[i] = s / A[i * n + i];
+    }
+    return 0;
+}
+
+/* The score of a candidate: the linearised chi^2 drop over its (projected) columns J[0..np),
+ * with the one-sided ones kept to their admissible side (dir[j]: +1 or -1 their side, 0 both)
+ * by dropping a parameter whose step leaves it, until none does. */
+static double score_of(const double *const *J, const int *dir, int np, const double *r, size_t m)
+{
+    int act[DIAG_MAX_P];
+    for (int j = 0; j < np; j++)
+        act[j] = 1;
+    for (int pass = 0; pass <= np; pass++) {
+        int idx[DIAG_MAX_P], n = 0;
+        for (int j = 0; j < np; j++)
+            if (act[j] && dot(J[j], J[j], m) > 0)
+                idx[n++] = j;
+        if (n == 0)
+            return 0;
+        double A[DIAG_MAX_P * DIAG_MAX_P], g[DIAG_MAX_P], gb[DIAG_MAX_P], d[DIAG_MAX_P];
+        for (int a = 0; a < n; a++) {
+            g[a] = -dot(J[idx[a]], r, m);
+            gb[a] = g[a];
+            for (int b = 0; b < n; b++)
+                A[a * n + b] = dot(J[idx[a]], J[idx[b]], m);
+        }
+        double A2[DIAG_MAX_P * DIAG_MAX_P];
+        memcpy(A2, A, sizeof A2);
+        if (solve_small(n, A2, gb, d) != 0)
+            return 0;
+        int bad = -1;
+        for (int a = 0; a < n; a++)
+            if (dir[idx[a]] != 0 && d[a] * dir[idx[a]] < 0)
+                bad = idx[a];
+        if (bad < 0) {
+            double s = 0;
+            for (int a = 0; a < n; a++)
+                s += d[a] * g[a];
+            return fmax(0, s);
+        }
+        act[bad] = 0;
+    }
+    return 0;
+}
+
+/* ---------------------------------------------------------------- fits */
+
+static void set_text(char *buf, size_t n, const char *key, double v)
+{
+    snprintf(buf, n, "%s=%.12g", key, v);
+}
+
+/* A copy of the case whose [calibrate] options suit a diagnosis's fits. */
+static calfit_case *fit_case(const calfit_case *cc, int nparams, int base)
+{
+    calfit_case *f = malloc(sizeof *f);
+    if (!f)
+        return NULL;
+    memcpy(f, cc, sizeof *f);
+    if (!base)
+        f->cal.maxeval = 40 + 25 * nparams;
+    snprintf(f->cal.global, sizeof f->cal.global, "none");
+    f->cal.starts = 1;
+    f->cal.diff = CALIB_DIFF_FORWARD;
+    f->cal.diff_step = SCREEN_STEP;
+    f->cal.robust = CALIB_LOSS_NONE;
+    return f;
+}
+
+/* Fit candidate c from the base point (jointly with the base parameters). */
+static td_status fit_candidate(const calfit_case *cc, const struct cfg *origins, const model *m,
+                               const diag_options *o, diag_result *r, diag_candidate *c,
+                               td_error *err)
+{
+    calfit_extra ex[CALIB_MAX_PARAMS];
+    int n = 0;
+    for (int j = 0; j < c->np; j++)
+        ex[n++] = (calfit_extra){.key = c->key[j], .lower = c->lower[j], .upper = c->upper[j],
+                                 .start = c->off[j], .scale = CALIB_LIN};
+    for (int j = 0; j < r->nbase && n < CALIB_MAX_PARAMS; j++)
+        ex[n++] = (calfit_extra){.key = r->base_key[j], .lower = NAN, .upper = NAN,
+                                 .start = r->base_x[j], .scale = -1};
+    calfit_case *fc = fit_case(cc, n, 0);
+    if (!fc)
+        return td_fail(err, TD_ERR_NOMEM, "out of memory");
+    const char *sets[1] = {c->set};
+    const calfit_options fo = {.jobs = o->jobs, .sets = sets, .nsets = c->set[0] ? 1 : 0,
+                               .extra = ex, .nextra = (size_t)n, .without_case_params = 1,
+                               .interrupt = o->interrupt};
+    td_status st = calfit_create(fc, origins, m, &fo, &c->fit, err);
+    if (!st)
+        st = calfit_run(c->fit, NULL, err);
+    free(fc);
+    if (st)
+        return st;
+    const calib_result *cr = calfit_result(c->fit);
+    c->fitted = 1;
+    c->chi2_after = cr->chi2;
+    for (int j = 0; j < c->np; j++)
+        c->x[j] = cr->x[j];
+    c->dof = (int)r->m - n;
+    r->evaluations += cr->evaluations + cr->jacobian_evaluations;
+    return TD_OK;
+}
+
+/* Where candidate c improved the fit: the entries whose chi^2 fell most. */
+static void improved_where(const cmp_result *b, const cmp_result *a, char *buf, size_t n)
+{
+    buf[0] = '\0';
+    if (a->nent != b->nent)
+        return;
+    size_t used = 0;
+    int shown[3] = {-1, -1, -1};
+    for (int k = 0; k < 3; k++) {
+        int best = -1;
+        double drop = 0;
+        for (size_t i = 0; i < b->nent; i++) {
+            const cmp_entry *e = &b->ent[i];
+            if (e->whole || isnan(e->chi2) || isnan(a->ent[i].chi2))
+                continue;
+            if ((int)i == shown[0] || (int)i == shown[1])
+                continue;
+            const double d = e->chi2 - a->ent[i].chi2;
+            if (d > drop) {
+                drop = d;
+                best = (int)i;
+            }
+        }
+        if (best < 0 || drop <= 0)
+            break;
+        shown[k] = best;
+        const cmp_entry *e = &b->ent[best];
+        const int w = snprintf(buf + used, n - used, "%s%s %s %s: chi2 %.4g -> %.4g", k ? "; " : "",
+                               b->m[e->meas].name, e->channel, e->window, e->chi2,
+                               a->ent[best].chi2);
+        if (w < 0 || (size_t)w >= n - used)
+            break;
+        used += (size_t)w;
+    }
+}
+
+/* ---------------------------------------------------------------- signature */
+
+static double pearson(const double *x, const double *y, size_t n)
+{
+    if (n < 3)
+        return NAN;
+    double mx = 0, my = 0;
+    for (size_t i = 0; i < n; i++) {
+        mx += x[i];
+        my += y[i];
+    }
+    mx /= n;
+    my /= n;
+    double sxy = 0, sxx = 0, syy = 0;
+    for (size_t i = 0; i < n; i++) {
+        sxy += (x[i] - mx) * (y[i] - my);
+        sxx += (x[i] - mx) * (x[i] - mx);
+        syy += (y[i] - my) * (y[i] - my);
+    }
+    return sxx > 0 && syy > 0 ? sxy / sqrt(sxx * syy) : NAN;
+}
+
+/* The covariates of a points row: input or measured column values by name. */
+static double row_value(const meas_data *d, size_t row, const char *name)
+{
+    for (int k = 0; k < d->nin; k++)
+        if (strcmp(d->in[k].name, name) == 0)
+            return table_value(&d->tab, row, (size_t)d->in[k].col);
+    for (int k = 0; k < d->nch; k++)
+        if (strcmp(d->ch[k].name, name) == 0)
+            return meas_value(d, k, row);
+    return NAN;
+}
+
+static void signature(const cmp *cm, const cmp_result *b, char *buf, size_t n)
+{
+    size_t used = 0;
+#define ADD(...)                                                                                  \
+    do {                                                                                          \
+        int w_ = snprintf(buf + used, n - used, __VA_ARGS__);                                     \
+        if (w_ > 0 && (size_t)w_ < n - used)                                                      \
+            used += (size_t)w_;                                                                   \
+    } while (0)
+    buf[0] = '\0';
+    if (b->nrank == 0)
+        return;
+    /* where: the shares by window kind */
+    double closed = 0, open = 0, comb = 0, pts = 0, cyc = 0, total = 0;
+    for (size_t k = 0; k < b->nrank; k++) {
+        const cmp_entry *e = &b->ent[b->rank[k]];
+        total += e->share_pct;
+        if (strcmp(e->window, "gas_exchange") == 0)
+            open += e->share_pct;
+        else if (strcmp(e->window, "combustion") == 0)
+            comb += e->share_pct, closed += e->share_pct;
+        else if (strcmp(e->window, "compression") == 0 || strcmp(e->window, "expansion") == 0)
+            closed += e->share_pct;
+        else if (strcmp(e->window, "points") == 0)
+            pts += e->share_pct;
+        else
+            cyc += e->share_pct;
+    }
+    const cmp_entry *w = &b->ent[b->rank[0]];
+    ADD("the error sits in %s %s %s (%.0f %% of it)", b->m[w->meas].name, w->channel, w->window,
+        w->share_pct);
+    if (b->nrank > 1) {
+        const cmp_entry *w2 = &b->ent[b->rank[1]];
+        ADD(", then %s %s %s (%.0f %%)", b->m[w2->meas].name, w2->channel, w2->window,
+            w2->share_pct);
+    }
+    const char *cyl = strstr(w->channel, "_cyl");
+    if (cyl)
+        ADD("; cylinder %s", cyl + 4);
+    if (closed + open > 0.5 * total) {
+        if (closed >= 0.8 * (closed + open))
+            ADD("; the closed part of the cycle (%.0f %%%s)", closed,
+                comb > 0.5 * closed ? ", mostly combustion" : ", compression and expansion");
+        else if (open >= 0.5 * (closed + open))
+            ADD("; the gas exchange (%.0f %%)", open);
+    } else if (pts > 0.5 * total) {
+        ADD("; at the steady points, worst at %s", w->at_text);
+    } else if (cyc > 0.5 * total) {
+        ADD("; in the transient, worst at %s", w->at_text);
+    }
+    /* grows with: traces against the measured pressure, points against the row covariates */
+    double *x = malloc(b->nres * sizeof *x), *y = malloc(b->nres * sizeof *y);
+    if (!x || !y) {
+        free(x);
+        free(y);
+        return;
+    }
+    size_t nt = 0;
+    double bias = 0;
+    for (size_t i = 0; i < b->nres; i++) {
+        const cmp_residual *e = &b->res[i];
+        if (!(e->sigma > 0) || cmp_data(cm, e->meas)->kind != MEAS_TRACE)
+            continue;
+        if (b->ent[e->entry].whole)
+            continue;
+        x[nt] = e->measured;
+        y[nt] = e->value / e->sigma;
+        bias += e->value;
+        nt++;
+    }
+    int said = 0;
+    if (nt > 10) {
+        const double rho = pearson(x, y, nt);
+        bias /= nt;
+        ADD("; the model is %s the measured pressure (mean %+.3g bar)",
+            bias > 0 ? "above" : "below", bias);
+        if (fabs(rho) * sqrt((double)nt) > 3 && fabs(rho) > 0.3) {
+            ADD(", the difference %s with pressure (r = %.2f)", rho > 0 ? "grows" : "falls", rho);
+            said = 1;
+            if (rho > 0 && closed >= 0.8 * (closed + open) && comb < 0.5 * closed)
+                ADD(": like a leak or a storage volume (charge leaving the chamber near TDC)");
+            else if (rho < 0 && closed >= 0.8 * (closed + open))
+                ADD(": like too little charge or energy at high pressure");
+        }
+    }
+    static const char *const cov[][2] = {{"speed_rpm", "speed"},
+                                         {"brake_torque_Nm", "load"},
+                                         {"rack_mm", "load"},
+                                         {"boost_bar", "pressure"},
+                                         {"T_im_K", "temperature"},
+                                         {"T_em_K", "temperature"},
+                                         {"air_flow_kg_s", "mass flow"}};
+    double best = 0;
+    const char *bname = NULL;
+    double bsign = 0;
+    for (size_t c = 0; c < sizeof cov / sizeof cov[0]; c++) {
+        size_t np = 0;
+        for (size_t i = 0; i < b->nres; i++) {
+            const cmp_residual *e = &b->res[i];
+            if (!(e->sigma > 0))
+                continue;
+            const meas_data *d = cmp_data(cm, e->meas);
+            if (d->kind != MEAS_POINTS)
+                continue;
+            const double v = row_value(d, e->item, cov[c][0]);
+            if (isnan(v))
+                continue;
+            x[np] = v;
+            y[np] = fabs(e->value / e->sigma);
+            np++;
+        }
+        const double rho = pearson(x, y, np);
+        if (!isnan(rho) && fabs(rho) > best && fabs(rho) * sqrt((double)np) > 3) {
+            best = fabs(rho);
+            bname = cov[c][1];
+            bsign = rho;
+        }
+    }
+    if (bname)
+        ADD("; the error %s with %s (r = %.2f)", bsign > 0 ? "grows" : "falls", bname, bsign);
+    else if (!said && nt <= 10)
+        ADD("; it grows with none of speed, load, pressure, temperature, mass flow clearly");
+    free(x);
+    free(y);
+#undef ADD
+}
+
+/* ---------------------------------------------------------------- probes */
+
+/* The fitted point of candidate c as sets (its switch, its and the base's values). */
+static size_t fitted_sets(const diag_candidate *c, char (*buf)[SET_MAX], size_t max)
+{
+    size_t n = 0;
+    const calib_result *cr = calfit_result(c->fit);
+    if (c->set[0] && n < max)
+        snprintf(buf[n++], SET_MAX, "%s", c->set);
+    for (size_t j = 0; j < calfit_count(c->fit) && n < max; j++)
+        set_text(buf[n++], SET_MAX, calfit_param(c->fit, j)->name, cr->x[j]);
+    return n;
+}
+
+static void probes(const evaluator *ev0, const calfit_case *cc, const diag_options *o,
+                   const diag_candidate *A, const diag_candidate *B, char *out, size_t outn)
+{
+    evaluator ev = *ev0;
+    ev.nbase = 0; /* the fitted candidates carry their base values */
+    char probe[3][SET_MAX], what[3][128];
+    int np = 0;
+    const td_params *P = &cc->mc.sc.c.model;
+    const double rpm = P->op.speed / TD_RPM;
+    if (P->inj.mass > 0) {
+        snprintf(probe[np], SET_MAX, "injection.mass_mg=0");
+        snprintf(what[np++], 128, "a motored run at the case's point (%.0f rpm)", rpm);
+    }
+    snprintf(probe[np], SET_MAX, "operating.speed_rpm=%.0f", 0.75 * rpm);
+    snprintf(what[np++], 128, "the case at %.0f rpm", 0.75 * rpm);
+    snprintf(probe[np], SET_MAX, "operating.speed_rpm=%.0f", 1.25 * rpm);
+    snprintf(what[np++], 128, "the case at %.0f rpm", 1.25 * rpm);
+    char sa[CALIB_MAX_PARAMS + 2][SET_MAX], sb[CALIB_MAX_PARAMS + 2][SET_MAX];
+    double bestsep = 0;
+    for (int k = 0; k < np; k++) {
+        cmp_result ra, rb;
+        const char *la[CALIB_MAX_PARAMS + 3], *lb[CALIB_MAX_PARAMS + 3];
+        const size_t na = fitted_sets(A, sa, CALIB_MAX_PARAMS + 2);
+        const size_t nb = fitted_sets(B, sb, CALIB_MAX_PARAMS + 2);
+        for (size_t i = 0; i < na; i++)
+            la[i] = sa[i];
+        for (size_t i = 0; i < nb; i++)
+            lb[i] = sb[i];
+        la[na] = probe[k];
+        lb[nb] = probe[k];
+        double *tmp = malloc(ev.m * sizeof *tmp);
+        if (!tmp)
+            return;
+        td_error e;
+        memset(&ra, 0, sizeof ra);
+        memset(&rb, 0, sizeof rb);
+        int ok = evaluate(&ev, la, na + 1, o->jobs, tmp, NULL, &ra, &e) == TD_OK;
+        ok = ok && evaluate(&ev, lb, nb + 1, o->jobs, tmp, NULL, &rb, &e) == TD_OK;
+        free(tmp);
+        if (ok && ra.nres == rb.nres && ra.nent == rb.nent) {
+            for (size_t en = 0; en < ra.nent; en++) {
+                const cmp_entry *ent = &ra.ent[en];
+                if (ent->whole)
+                    continue;
+                double s = 0;
+                for (size_t i = ent->first; i < ent->first + ent->count && i < ra.nres; i++)
+                    if (ra.res[i].sigma > 0) {
+                        const double d = (ra.res[i].model - rb.res[i].model) / ra.res[i].sigma;
+                        s += d * d;
+                    }
+                s = sqrt(s);
+                if (s > bestsep) {
+                    bestsep = s;
+                    snprintf(out, outn, "%s separates %s from %s: %s %s differs by %.1f sigma "
+                             "(root of the sum of squared differences over sigma)",
+                             what[k], A->name, B->name, ra.m[ent->meas].name, ent->window, s);
+                }
+            }
+        }
+        cmp_result_free(&ra);
+        cmp_result_free(&rb);
+    }
+}
+
+/* ---------------------------------------------------------------- the run */
+
+static int by_rank(const void *pa, const void *pb)
+{
+    const diag_candidate *a = pa, *b = pb;
+    const int fa = a->fitted, fb = b->fitted;
+    if (fa != fb)
+        return fb - fa;
+    if (fa)
+        return (a->delta_aic > b->delta_aic) - (a->delta_aic < b->delta_aic);
+    const int na = a->verdict == DIAG_NOT_APPLICABLE, nb = b->verdict == DIAG_NOT_APPLICABLE;
+    if (na != nb)
+        return na - nb;
+    return (a->score < b->score) - (a->score > b->score);
+}
+
+static int by_score(const void *pa, const void *pb)
+{
+    const diag_candidate *a = pa, *b = pb;
+    const int na = a->verdict == DIAG_NOT_APPLICABLE, nb = b->verdict == DIAG_NOT_APPLICABLE;
+    if (na != nb)
+        return na - nb;
+    return (a->score < b->score) - (a->score > b->score);
+}
+
+static double noise_limit(int dof)
+{
+    return dof > 0 ? 1 + NOISE_Z * sqrt(2.0 / dof) : INFINITY;
+}
+
+td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model *m,
+                   const diag_options *o0, diag_result *r, td_error *err)
+{
+    memset(r, 0, sizeof *r);
+    diag_options o = *o0;
+    if (o.top <= 0)
+        o.top = 3;
+    if (!(o.level > 0))
+        o.level = 0.05;
+    if (!o.candidates)
+        o.candidates = DIAG_CAND_ALL;
+    r->level = o.level;
+    const double t0 = now_s();
+    r->cand = calloc(DIAG_MAX_CAND, sizeof *r->cand);
+    if (!r->cand)
+        return td_fail(err, TD_ERR_NOMEM, "out of memory");
+    cmp *cm = NULL;
+    td_status st = cmp_create(&cc->mc, origins, m, &cm, err);
+    if (st)
+        return st;
+    evaluator ev = {.cm = cm, .interrupt = o.interrupt};
+    double *r0 = NULL;
+    column *cols = NULL;
+    int ncol = 0;
+    /* the case as it is, and the base */
+    {
+        cmp_result c0;
+        memset(&c0, 0, sizeof c0);
+        const cmp_options co = {.jobs = o.jobs, .interrupt = o.interrupt};
+        st = cmp_evaluate(cm, &co, &c0, err);
+        if (st)
+            goto done;
+        r->m = weighted(&c0, NULL, 0);
+        r->chi2_case = c0.chi2;
+        cmp_result_free(&c0);
+        if (r->m == 0) {
+            st = td_fail(err, TD_ERR_INPUT, "no measured value has a sigma: a diagnosis needs "
+                         "them (sigma.COLUMN in the [measurement.NAME] sections)");
+            goto done;
+        }
+        ev.m = r->m;
+    }
+    if (o.refit && cc->cal.params[0]) {
+        calfit_case *fc = fit_case(cc, 0, 1);
+        calfit *bf = NULL;
+        if (!fc) {
+            st = td_fail(err, TD_ERR_NOMEM, "out of memory");
+            goto done;
+        }
+        const calfit_options fo = {.jobs = o.jobs, .interrupt = o.interrupt};
+        if (o.progress)
+            o.progress(o.progress_ctx, "refitting the base", 0, 1);
+        st = calfit_create(fc, origins, m, &fo, &bf, err);
+        if (!st)
+            st = calfit_run(bf, NULL, err);
+        free(fc);
+        if (!st) {
+            const calib_result *br = calfit_result(bf);
+            r->nbase = (int)calfit_count(bf);
+            for (int j = 0; j < r->nbase; j++) {
+                snprintf(r->base_key[j], CALIB_NAME_MAX, "%s", calfit_param(bf, (size_t)j)->name);
+                r->base_x[j] = br->x[j];
+                set_text(ev.base[j], SET_MAX, r->base_key[j], br->x[j]);
+            }
+            ev.nbase = r->nbase;
+            r->evaluations += br->evaluations + br->jacobian_evaluations;
+        }
+        calfit_free(bf);
+        if (st)
+            goto done;
+    }
+    r0 = malloc(r->m * sizeof *r0);
+    if (!r0) {
+        st = td_fail(err, TD_ERR_NOMEM, "out of memory");
+        goto done;
+    }
+    st = evaluate(&ev, NULL, 0, o.jobs, r0, &r->chi2_base, &r->before, err);
+    if (st)
+        goto done;
+    r->dof_base = (int)r->m - r->nbase;
+    r->noise_like_base = r->chi2_base / r->dof_base <= noise_limit(r->dof_base);
+    /* candidates */
+    if (o.candidates & DIAG_CAND_EFFECTS) {
+        effect_list l;
+        effect_model_list(&l);
+        add_effects(&l, DIAG_EFFECT, &o, r);
+        fxlib_measurement_list(&l);
+        add_effects(&l, DIAG_MEAS_EFFECT, &o, r);
+    }
+    if (o.candidates & DIAG_CAND_PARAMS)
+        add_params(cc, &o, r);
+    if (r->ncand == 0) {
+        st = td_fail(err, TD_ERR_INPUT, "no candidate left to test (--effects, --exclude and "
+                     "--candidates left none)");
+        goto done;
+    }
+    /* screening: one column per candidate parameter and per base parameter */
+    const double ts = now_s();
+    for (int c = 0; c < r->ncand; c++)
+        ncol += r->cand[c].np;
+    ncol += r->nbase;
+    cols = calloc((size_t)ncol, sizeof *cols);
+    double *Jall = cols ? calloc((size_t)ncol * r->m, sizeof *Jall) : NULL;
+    if (!Jall) {
+        free(cols);
+        cols = NULL;
+        st = td_fail(err, TD_ERR_NOMEM, "out of memory");
+        goto done;
+    }
+    {
+        int k = 0;
+        for (int c = 0; c < r->ncand; c++) {
+            diag_candidate *d = &r->cand[c];
+            for (int j = 0; j < d->np; j++, k++) {
+                column *cl = &cols[k];
+                cl->cand = c;
+                cl->par = j;
+                cl->J = Jall + (size_t)k * r->m;
+                double h = SCREEN_STEP * (d->upper[j] - d->lower[j]);
+                if (d->off[j] + h > d->upper[j])
+                    h = -h;
+                cl->h = h;
+                if (d->set[0])
+                    snprintf(cl->set[cl->nset++], SET_MAX, "%s", d->set);
+                set_text(cl->set[cl->nset++], SET_MAX, d->key[j], d->off[j] + h);
+            }
+        }
+        for (int j = 0; j < r->nbase; j++, k++) {
+            column *cl = &cols[k];
+            cl->cand = -1;
+            cl->par = j;
+            cl->J = Jall + (size_t)k * r->m;
+            const double v = r->base_x[j];
+            double h = SCREEN_STEP * (fabs(v) > 0 ? fabs(v) : 1);
+            cl->h = h;
+            /* the base value itself is replaced: the later set wins */
+            set_text(cl->set[cl->nset++], SET_MAX, r->base_key[j], v + h);
+        }
+        pool P = {.ev = &ev, .r0 = r0, .col = cols, .ncol = ncol, .o = &o};
+        pthread_mutex_init(&P.mu, NULL);
+        int nt = o.jobs > 0 ? o.jobs : 2;
+        if (nt > 64)
+            nt = 64;
+        if (nt > ncol)
+            nt = ncol;
+        pthread_t th[64];
+        int started = 0;
+        for (int i = 1; i < nt; i++)
+            if (pthread_create(&th[started], NULL, worker, &P) == 0)
+                started++;
+        worker(&P);
+        for (int i = 0; i < started; i++)
+            pthread_join(th[i], NULL);
+        pthread_mutex_destroy(&P.mu);
+        r->evaluations += ncol;
+        if (o.interrupt && *o.interrupt) {
+            st = td_fail(err, TD_ERR_INTERRUPTED, "interrupted");
+            goto done;
+        }
+        /* project the base columns out of r0 and of every candidate column */
+        double *Q = malloc(((size_t)r->nbase + 1) * r->m * sizeof *Q);
+        double *rp = malloc(r->m * sizeof *rp);
+        if (!Q || !rp) {
+            free(Q);
+            free(rp);
+            st = td_fail(err, TD_ERR_NOMEM, "out of memory");
+            goto done;
+        }
+        int nb = 0;
+        for (int j = 0; j < r->nbase; j++) {
+            const column *cl = &cols[ncol - r->nbase + j];
+            if (cl->ok)
+                memcpy(Q + (size_t)nb++ * r->m, cl->J, r->m * sizeof *Q);
+        }
+        nb = orthonormalise(Q, nb, r->m);
+        memcpy(rp, r0, r->m * sizeof *rp);
+        project_out(Q, nb, rp, r->m);
+        k = 0;
+        for (int c = 0; c < r->ncand; c++) {
+            diag_candidate *d = &r->cand[c];
+            const double *J[DIAG_MAX_P];
+            int dir[DIAG_MAX_P], ok = 1;
+            for (int j = 0; j < d->np; j++, k++) {
+                ok = ok && cols[k].ok;
+                if (cols[k].ok)
+                    project_out(Q, nb, cols[k].J, r->m);
+                J[j] = cols[k].J;
+                dir[j] = d->one_sided[j] ? (d->off[j] <= d->lower[j] ? 1 : -1) : 0;
+            }
+            if (!ok) {
+                d->verdict = DIAG_NOT_APPLICABLE;
+                snprintf(d->improved, sizeof d->improved, "does not apply here: %.900s",
+                         cols[k - 1].ok ? "a parameter's run failed" : cols[k - 1].msg);
+                d->score = 0;
+                continue;
+            }
+            d->score = score_of(J, dir, d->np, rp, r->m);
+            r->screened++;
+        }
+        free(Q);
+        free(rp);
+    }
+    free(Jall);
+    r->time_screen = now_s() - ts;
+    /* fits of the top candidates by score */
+    const double tf = now_s();
+    qsort(r->cand, (size_t)r->ncand, sizeof *r->cand, by_score);
+    for (int c = 0; c < r->ncand && c < o.top; c++) {
+        diag_candidate *d = &r->cand[c];
+        if (d->verdict == DIAG_NOT_APPLICABLE)
+            break;
+        if (o.progress)
+            o.progress(o.progress_ctx, d->name, c + 1, o.top);
+        td_error fe;
+        if (fit_candidate(cc, origins, m, &o, r, d, &fe) != TD_OK) {
+            if (o.interrupt && *o.interrupt) {
+                *err = fe;
+                st = TD_ERR_INTERRUPTED;
+                goto done;
+            }
+            d->verdict = DIAG_NOT_APPLICABLE;
+            snprintf(d->improved, sizeof d->improved, "its fit failed: %.900s", fe.msg);
+        }
+    }
+    r->time_fits = now_s() - tf;
+    /* the statistics */
+    {
+        int best = -1;
+        for (int c = 0; c < r->ncand; c++) {
+            diag_candidate *d = &r->cand[c];
+            d->p_raw = d->p_value = d->delta_aic = d->delta_bic = d->explained_pct = NAN;
+            if (!d->fitted) {
+                d->chi2_after = NAN;
+                if (d->verdict != DIAG_NOT_APPLICABLE) {
+                    d->verdict = DIAG_SCREENED;
+                    snprintf(d->improved, sizeof d->improved, "screened only: linearised "
+                             "chi2 drop %.4g", d->score);
+                }
+                continue;
+            }
+            d->delta_chi2 = fmax(0, r->chi2_base - d->chi2_after);
+            d->delta_aic = 2 * d->np - d->delta_chi2;
+            d->delta_bic = d->np * log((double)r->m) - d->delta_chi2;
+            const double excess = r->chi2_base - r->dof_base;
+            d->explained_pct = excess > 0 ? fmin(100, fmax(0, 100 * d->delta_chi2 / excess)) : 0;
+            if (best < 0 || d->chi2_after < r->cand[best].chi2_after)
+                best = c;
+        }
+        double s2 = 1;
+        if (best >= 0) {
+            const diag_candidate *b = &r->cand[best];
+            r->noise_limit = noise_limit(b->dof);
+            r->noise_like_best = b->chi2_after / b->dof <= r->noise_limit;
+            if (!r->noise_like_best)
+                s2 = b->chi2_after / b->dof;
+        }
+        for (int c = 0; c < r->ncand; c++) {
+            diag_candidate *d = &r->cand[c];
+            if (!d->fitted)
+                continue;
+            int q = 0;
+            for (int j = 0; j < d->np; j++)
+                q += d->one_sided[j];
+            d->p_raw = diag_lr_pvalue(d->delta_chi2 / s2, d->np, q);
+            d->p_value = fmin(1, d->p_raw * (r->screened > 0 ? r->screened : 1));
+            const int adequate = d->chi2_after / d->dof <= noise_limit(d->dof);
+            d->verdict = d->p_value < r->level ? (adequate ? DIAG_SIGNIFICANT : DIAG_PARTIAL)
+                                               : DIAG_NOT_SIGNIFICANT;
+        }
+    }
+    qsort(r->cand, (size_t)r->ncand, sizeof *r->cand, by_rank);
+    /* comparisons after, for the top three fitted */
+    for (int c = 0; c < r->ncand && c < 3; c++) {
+        diag_candidate *d = &r->cand[c];
+        if (!d->fitted)
+            break;
+        td_error fe;
+        if (calfit_compare(d->fit, calfit_result(d->fit)->x, &d->after, &fe) == TD_OK) {
+            d->have_after = 1;
+            improved_where(&r->before, &d->after, d->improved, sizeof d->improved);
+        }
+    }
+    /* verdict */
+    {
+        const diag_candidate *a = r->ncand > 0 ? &r->cand[0] : NULL;
+        const diag_candidate *b = r->ncand > 1 ? &r->cand[1] : NULL;
+        const int sa = a && a->verdict == DIAG_SIGNIFICANT;
+        const int sb = b && b->verdict == DIAG_SIGNIFICANT;
+        char corr[160];
+        snprintf(corr, sizeof corr, "level %g, Bonferroni over %d candidates", r->level,
+                 r->screened);
+        if (sa && sb && fabs(a->delta_aic - b->delta_aic) < 2) {
+            r->indistinct = 1;
+            snprintf(r->verdict, sizeof r->verdict, "%s and %s are both significant (%s) and not "
+                     "distinguishable with this data: their Delta AIC differ by %.2f (< 2)",
+                     a->name, b->name, corr, fabs(a->delta_aic - b->delta_aic));
+            probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate);
+        } else if (sa) {
+            snprintf(r->verdict, sizeof r->verdict, "%s: significant (p = %.3g, %s), chi2/dof "
+                     "%.4g -> %.4g, explains %.0f %% of the excess over the noise",
+                     a->name, a->p_value, corr, r->chi2_base / r->dof_base,
+                     a->chi2_after / a->dof, a->explained_pct);
+        } else if (r->noise_like_base) {
+            snprintf(r->verdict, sizeof r->verdict, "no candidate is significant (%s): the "
+                     "residual is noise-like (chi2/dof %.4g)", corr,
+                     r->chi2_base / r->dof_base);
+        } else {
+            snprintf(r->verdict, sizeof r->verdict, "no candidate explains the error (%s): the "
+                     "residuals are not noise-like even with the best, %s (chi2/dof %.4g -> "
+                     "%.4g, noise-like below %.4g): something the library lacks",
+                     corr, a && a->fitted ? a->name : "-", r->chi2_base / r->dof_base,
+                     a && a->fitted ? a->chi2_after / a->dof : NAN, r->noise_limit);
+        }
+        if (!r->noise_like_base)
+            signature(cm, &r->before, r->signature, sizeof r->signature);
+    }
+done:
+    free(cols);
+    free(r0);
+    cmp_free(cm);
+    r->time_total = now_s() - t0;
+    return st;
+}
+
+void diag_result_free(diag_result *r)
+{
+    if (!r)
+        return;
+    for (int c = 0; r->cand && c < r->ncand; c++) {
+        calfit_free(r->cand[c].fit);
+        if (r->cand[c].have_after)
+            cmp_result_free(&r->cand[c].after);
+    }
+    free(r->cand);
+    cmp_result_free(&r->before);
+    memset(r, 0, sizeof *r);
+}
+
+/* ---------------------------------------------------------------- files */
+
+static void csv_text(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (; *s; s++) {
+        if (*s == '"')
+            fputc('"', f);
+        fputc(*s, f);
+    }
+    fputc('"', f);
+}
+
+static void csv_num(FILE *f, double v)
+{
+    if (isnan(v))
+        fprintf(f, ",");
+    else
+        fprintf(f, ",%.6g", v);
+}
+
+static int improves(const diag_candidate *d)
+{
+    return d->fitted && d->delta_chi2 > 0;
+}
+
+td_status diag_write(const diag_result *r, const char *dir, const char *case_path,
+                     const char *title, int plots, td_error *err)
+{
+    td_status st = report_mkdir(dir, err);
+    if (st)
+        return st;
+    char path[1400];
+    snprintf(path, sizeof path, "%s/diagnosis.csv", dir);
+    FILE *f = fopen(path, "w");
+    if (!f)
+        return td_fail(err, TD_ERR_IO, "%s: cannot write", path);
+    fprintf(f, "rank,candidate,kind,params,chi2_before,chi2_after,delta_aic,p_value,"
+               "explained_pct,improved_where,verdict,delta_chi2,delta_bic,p_raw,"
+               "screen_delta_chi2,fitted_values\n");
+    for (int c = 0; c < r->ncand; c++) {
+        const diag_candidate *d = &r->cand[c];
+        char keys[DIAG_MAX_P * DIAG_NAME + 8] = "", vals[DIAG_MAX_P * 40 + 8] = "";
+        for (int j = 0; j < d->np; j++) {
+            strcat(keys, j ? " " : "");
+            strcat(keys, d->key[j]);
+            if (d->fitted) {
+                char v[40];
+                snprintf(v, sizeof v, "%s%.6g", j ? " " : "", d->x[j]);
+                strcat(vals, v);
+            }
+        }
+        fprintf(f, "%d,%s,%s,", c + 1, d->name, diag_kind_name(d->kind));
+        csv_text(f, keys);
+        csv_num(f, r->chi2_base);
+        csv_num(f, d->chi2_after);
+        csv_num(f, d->delta_aic);
+        csv_num(f, d->p_value);
+        csv_num(f, d->explained_pct);
+        fputc(',', f);
+        csv_text(f, d->improved);
+        fprintf(f, ",%s", diag_verdict_name(d->verdict));
+        csv_num(f, d->fitted ? d->delta_chi2 : NAN);
+        csv_num(f, d->delta_bic);
+        csv_num(f, d->p_raw);
+        csv_num(f, d->score);
+        fputc(',', f);
+        csv_text(f, vals);
+        fputc('\n', f);
+    }
+    if (fclose(f) != 0)
+        return td_fail(err, TD_ERR_IO, "%s: write failed", path);
+    /* with_<candidate>.ini */
+    for (int c = 0; c < r->ncand; c++) {
+        const diag_candidate *d = &r->cand[c];
+        if (!improves(d))
+            continue;
+        snprintf(path, sizeof path, "%s/with_%s.ini", dir, d->name);
+        char comment[256];
+        snprintf(comment, sizeof comment, "diagnosis: %s switched on and fitted (chi2 %.6g -> "
+                 "%.6g)", d->name, r->chi2_base, d->chi2_after);
+        const char *sets[1] = {d->set};
+        st = calout_write_case(path, case_path, sets, d->set[0] ? 1 : 0, d->fit,
+                               calfit_result(d->fit)->x, comment, err);
+        if (st)
+            return st;
+    }
+    /* comparisons: before and the top three after */
+    char sub[1400], t[400];
+    cmpout_outcome oc;
+    snprintf(sub, sizeof sub, "%s/before", dir);
+    snprintf(t, sizeof t, "%s (before the diagnosis)", title);
+    const cmp *cm = NULL;
+    for (int c = 0; c < r->ncand && !cm; c++)
+        if (r->cand[c].fit)
+            cm = calfit_comparison(r->cand[c].fit);
+    if (cm) {
+        cmpout_options oo = {.dir = sub, .plots = plots, .title = t};
+        memset(&oc, 0, sizeof oc);
+        st = cmpout_write(cm, &r->before, &oo, &oc, err);
+        for (int c = 0; !st && c < r->ncand && c < 3; c++) {
+            const diag_candidate *d = &r->cand[c];
+            if (!d->have_after)
+                continue;
+            snprintf(sub, sizeof sub, "%s/with_%s", dir, d->name);
+            snprintf(t, sizeof t, "%s with %s", title, d->name);
+            oo.dir = sub;
+            st = cmpout_write(calfit_comparison(d->fit), &d->after, &oo, &oc, err);
+        }
+        if (st)
+            return st;
+    }
+    /* report.html */
+    snprintf(path, sizeof path, "%s/report.html", dir);
+    f = fopen(path, "w");
+    if (!f)
+        return td_fail(err, TD_ERR_IO, "%s: cannot write", path);
+    fprintf(f, "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>diagnosis: %s"
+               "</title><style>body{font-family:sans-serif;max-width:72em}td,th{padding:2px 8px;"
+               "text-align:left}img{max-width:48%%}</style></head><body>\n<h1>diagnosis: %s</h1>\n"
+               "<p>%s</p>\n", title, title, r->verdict);
+    if (r->separate[0])
+        fprintf(f, "<p>%s</p>\n", r->separate);
+    if (r->signature[0])
+        fprintf(f, "<p>residual signature: %s</p>\n", r->signature);
+    fprintf(f, "<table><tr><th>rank</th><th>candidate</th><th>kind</th><th>chi2 after</th>"
+               "<th>&Delta;AIC</th><th>p</th><th>verdict</th><th>improved where</th></tr>\n");
+    for (int c = 0; c < r->ncand; c++) {
+        const diag_candidate *d = &r->cand[c];
+        fprintf(f, "<tr><td>%d</td><td>%s</td><td>%s</td><td>%.6g</td><td>%.4g</td><td>%.3g</td>"
+                   "<td>%s</td><td>%s</td></tr>\n", c + 1, d->name, diag_kind_name(d->kind),
+                d->chi2_after, d->delta_aic, d->p_value, diag_verdict_name(d->verdict),
+                d->improved);
+    }
+    fprintf(f, "</table>\n<h2>before and after</h2>\n<p>Each comparison's own report: "
+               "<a href=\"before/report.html\">before</a>");
+    for (int c = 0; c < r->ncand && c < 3; c++)
+        if (r->cand[c].have_after)
+            fprintf(f, ", <a href=\"with_%s/report.html\">with %s</a>", r->cand[c].name,
+                    r->cand[c].name);
+    fprintf(f, ".</p>\n");
+    if (plots && cm) {
+        for (int i = 0; i < r->before.nmeas; i++) {
+            char fig[128];
+            cmpout_figure(&r->before, i, fig, sizeof fig);
+            if (!fig[0])
+                continue;
+            fprintf(f, "<h3>%s</h3>\n<p><img src=\"before/%s\" alt=\"before\">", r->before.m[i].name,
+                    fig);
+            for (int c = 0; c < r->ncand && c < 3; c++)
+                if (r->cand[c].have_after)
+                    fprintf(f, "<img src=\"with_%s/%s\" alt=\"with %s\">", r->cand[c].name, fig,
+                            r->cand[c].name);
+            fprintf(f, "</p>\n");
+        }
+    }
+    fprintf(f, "</body></html>\n");
+    if (fclose(f) != 0)
+        return td_fail(err, TD_ERR_IO, "%s: write failed", path);
+    return TD_OK;
+}
