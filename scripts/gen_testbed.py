@@ -12,11 +12,19 @@ variation of the combustion, and sensor noise of a stated standard deviation on 
 (NOISE below).
 
     python3 scripts/gen_testbed.py [--out data/testbed] [--seed 518] [--jobs 2]
-                                   [--effect none|constant] [--tdsim build/tdsim]
+                                   [--effect none|constant|EFFECT] [--tdsim build/tdsim]
+    python3 scripts/gen_testbed.py --hidden SET|all [--seed N] [--out DIR]
 
 --effect adds a hidden effect to the engine on the test bed (one the model does not know):
-"constant" is a wrong constant of the engine (EFFECTS below).  New effects are one entry of
-EFFECTS: the model keys that switch the effect on in the engine on the test bed.
+"constant" is a wrong constant of the engine, any other name an effect of tdsim's library
+(tdsim effects) at a typical magnitude (EFFECTS below).  New effects are one entry of EFFECTS:
+the model keys that switch the effect on in the engine on the test bed.
+
+--hidden writes the hidden-effect sets of data/testbed/hidden/ (for tdsim diagnose): each set
+is a small test bed of its own, its engine with one hidden effect (or one wrong constant, or
+nothing) of a magnitude drawn by the set's seed from the range of HIDDEN below, nuisance
+deviations of the constants its case calibrates (NUISANCE) and sensor noise, with its case,
+its README and a line in MANIFEST.csv (set, hidden, kind: what a user knows of it).
 Only the Python standard library is used; tdsim must be built (make).
 """
 import argparse
@@ -46,7 +54,56 @@ TRUE = [
 EFFECTS = {
     "none": [],
     "constant": ["cylinder.compression_ratio=17.2"],  # a wrong constant: 17.7 in the file
+    "blowby": ["effects.blowby=on", "blowby.area_mm2=0.5"],
+    "crevice": ["effects.crevice=on", "crevice.volume_cm3=2.5"],
+    "intake_heating": ["effects.intake_heating=on", "intake_heating.temperature_rise_K=20"],
+    "boost_leak": ["effects.boost_leak=on", "boost_leak.area_mm2=20"],
+    "injector_fault": ["effects.injector_fault=on", "injector_fault.cylinder=3",
+                       "injector_fault.fuel_factor=0.9"],
+    "ignition_delay": ["effects.ignition_delay=on", "ignition_delay.delay_factor=1"],
+    "combustion_turbulence": ["effects.combustion_turbulence=on",
+                              "combustion_turbulence.woschni_c2_m_sK=0.00324"],
+    "fumigated_fuel": ["effects.fumigated_fuel=on", "fumigated_fuel.mass_flow_kg_h=5"],
 }
+
+# The hidden-effect sets (--hidden): name, what is hidden, the set's seed.  A model effect's
+# magnitude is drawn uniformly from HIDDEN's range (a test bed's: the effect library's typical
+# values, tdsim effects); "tdc_offset" and "pressure_offset" are the indicating system's (the
+# file's angles and pressures), "constant" a wrong constant, "none" nothing.
+HIDDEN_SETS = [
+    ("none_a", "none", 1201), ("none_b", "none", 1202),
+    ("blowby", "blowby", 1203), ("crevice", "crevice", 1204),
+    ("intake_heating", "intake_heating", 1205), ("injector_fault", "injector_fault", 1206),
+    ("ignition_delay", "ignition_delay", 1207),
+    ("combustion_turbulence", "combustion_turbulence", 1208),
+    ("fumigated_fuel", "fumigated_fuel", 1209), ("tdc_offset", "tdc_offset", 1210),
+    ("pressure_offset", "pressure_offset", 1211), ("constant", "constant", 1212),
+]
+HIDDEN = {  # what: (keys switching it on, the key drawn, its range)
+    "blowby": (["effects.blowby=on"], "blowby.area_mm2", 0.4, 1.0),
+    "crevice": (["effects.crevice=on"], "crevice.volume_cm3", 2.0, 4.0),
+    "intake_heating": (["effects.intake_heating=on"], "intake_heating.temperature_rise_K",
+                       12.0, 30.0),
+    "injector_fault": (["effects.injector_fault=on", "injector_fault.cylinder=1"],
+                       "injector_fault.fuel_factor", 0.86, 0.94),
+    "ignition_delay": (["effects.ignition_delay=on"], "ignition_delay.delay_factor", 2.5, 3.5),
+    "combustion_turbulence": (["effects.combustion_turbulence=on"],
+                              "combustion_turbulence.woschni_c2_m_sK", 0.0025, 0.004),
+    "fumigated_fuel": (["effects.fumigated_fuel=on"], "fumigated_fuel.mass_flow_kg_h", 0.4, 0.9),
+    "tdc_offset": ([], "tdc_offset.shift_deg", 0.2, 0.8),
+    "pressure_offset": ([], "pressure_offset.offset_bar", 0.15, 0.4),
+    "constant": ([], "combustion.act_K", 8300.0, 8800.0),   # the case's 7800
+}
+HIDDEN_BASE = "cases/single_cylinder_di.ini"
+HIDDEN_CASE = {"combustion.k1": 0.010, "heat_transfer.annand_a_main": 0.40}  # as the case says
+NUISANCE = 0.04            # relative sigma of the true values of the calibrated constants
+HIDDEN_SIGMA_BAR = 0.05    # white noise of every sample
+HIDDEN_SOLVER = ["solver.scheme=fixed"]  # a smooth map of the parameters (no step control)
+HIDDEN_TRACES = [  # name, the model keys of the measurement's run, description
+    ("motored", ["injection.mass_mg=0", "plenum.exhaust_temperature_K=700",
+                 "plenum.exhaust_burned_fraction=0"], "motored at 1500 rpm"),
+    ("fired", [], "fired, 210 mg per cycle at 1500 rpm"),
+]
 
 # Sensor noise, one standard deviation (in the column's unit), of what the test bed writes.
 NOISE = {
@@ -274,14 +331,171 @@ def gen_traces(t, rng, out, jobs):
                 [lambda a: interp(pts, a)] * n, rng)
 
 
+def hidden_trace(exe, sets, work, tag):
+    """One steady cycle of the single cylinder (angle deg, bar), the model's own grid."""
+    out = os.path.join(work, tag)
+    args = [exe, "run", HIDDEN_BASE, "--traces", "--no-plots", "--quiet", "--out", out]
+    for x in sets:
+        args += ["--set", x]
+    p = subprocess.run(args, capture_output=True, text=True)
+    if p.returncode != 0:
+        sys.exit("gen_testbed: %s failed:\n%s%s" % (" ".join(args), p.stdout, p.stderr))
+    rows = read_rows(os.path.join(out, "traces.csv"))
+    last = rows[-1]["cycle"]
+    return sorted({round(float(r["angle_deg"]), 9): float(r["p_bar"]) for r in rows
+                   if r["cycle"] == last}.items())
+
+
+HIDDEN_CASE_INI = """; A hidden-effect set for tdsim diagnose (data/testbed/hidden/README.md; this set's README.md).
+; Made by scripts/gen_testbed.py --hidden {name}: do not edit.
+include = ../../../../{base}
+
+[case]
+name = hidden_{name}
+description = single DI cylinder on a test bed with something the model may not know ({name})
+
+[solver]
+scheme = fixed
+
+[combustion]
+k1 = {k1}
+
+[heat_transfer]
+annand_a_main = {a}
+
+[calibrate]
+params = combustion.k1 heat_transfer.annand_a_main
+bounds.combustion.k1 = 0.005 0.02
+bounds.heat_transfer.annand_a_main = 0.25 0.6
+maxeval = 120
+{meas}"""
+
+HIDDEN_MEAS = """
+[measurement.{m}]
+file = {m}.txt
+kind = trace
+description = {desc}
+angle_column = 1
+pressure_unit = bar
+pressure_reference = absolute
+angle_origin_deg = 0
+pegging = none
+tdc_shift_deg = 0
+sigma.p_bar = {sigma}
+{setline}"""
+
+HIDDEN_README = """# Hidden-effect set `{name}`
+
+**What is hidden:** {what}.
+
+A test bed made by tdsim for `tdsim diagnose` (see `../README.md`): a single DI cylinder of the
+MWM TbRHS 518S (`{base}`) at 1500 rpm on fixed plenums, its pressure recorded motored and
+fired (`motored.txt`, `fired.txt`: the angle from -360 to 359.5 deg by 0.5 deg, firing TDC at
+0, bar absolute, one mean cycle each) with white noise of sigma {sigma} bar on every sample.
+The engine on the test bed differs from the case (`case.ini`) in:
+
+* the hidden thing above, {mag};
+* nuisance deviations of the two constants the case calibrates (`[calibrate] params`), each
+  drawn with a relative sigma of {nuis:.0%}: combustion.k1 = {k1:.6g} (the case: {k1c}),
+  heat_transfer.annand_a_main = {a:.6g} (the case: {ac}).
+
+`tdsim diagnose data/testbed/hidden/{name}/case.ini --refit` fits those two first and with
+every candidate.
+
+How it was made (tdsim built; the random numbers from the seed):
+
+    python3 scripts/gen_testbed.py --hidden {name} --seed {seed}
+"""
+
+
+def gen_hidden_set(a, name, what, seed, out, manifest):
+    rng = random.Random(seed)
+    k1 = HIDDEN_CASE["combustion.k1"] * math.exp(rng.gauss(0, NUISANCE))
+    aa = HIDDEN_CASE["heat_transfer.annand_a_main"] * math.exp(rng.gauss(0, NUISANCE))
+    true = HIDDEN_SOLVER + ["combustion.k1=%.8g" % k1, "heat_transfer.annand_a_main=%.8g" % aa]
+    model_sets, shift, offset, mag = [], 0.0, 0.0, "nothing else"
+    if what != "none":
+        on, key, lo, hi = HIDDEN[what]
+        v = rng.uniform(lo, hi)
+        mag = "%s = %.4g (drawn from %g .. %g)" % (key, v, lo, hi)
+        if what == "tdc_offset":
+            shift = v
+        elif what == "pressure_offset":
+            offset = v
+        else:
+            model_sets = on + ["%s=%.8g" % (key, v)]
+    os.makedirs(out, exist_ok=True)
+    work = tempfile.mkdtemp(prefix="tdsim_hidden_")
+    meas = ""
+    try:
+        for m, sets, desc in HIDDEN_TRACES:
+            pts = hidden_trace(a.tdsim, true + model_sets + sets, work, m)
+            with open(os.path.join(out, m + ".txt"), "w") as f:
+                f.write("crank_angle_deg\tp_bar\n")
+                for i in range(1440):
+                    ang = -360 + 0.5 * i
+                    p = interp(pts, ang - shift) + offset + rng.gauss(0, HIDDEN_SIGMA_BAR)
+                    f.write("%.1f\t%.4f\n" % (ang, p))
+            setline = "set = %s\n" % "; ".join(sets) if sets else ""
+            meas += HIDDEN_MEAS.format(m=m, desc=desc, sigma=HIDDEN_SIGMA_BAR, setline=setline)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    with open(os.path.join(out, "case.ini"), "w") as f:
+        f.write(HIDDEN_CASE_INI.format(name=name, base=HIDDEN_BASE,
+                                       k1=HIDDEN_CASE["combustion.k1"],
+                                       a=HIDDEN_CASE["heat_transfer.annand_a_main"], meas=meas))
+    whats = {"none": "nothing: the engine is the model's, but for the nuisance deviations",
+             "constant": "a wrong constant: the activation temperature combustion.act_K",
+             "tdc_offset": "the indicating system's TDC offset (the file's angles late by it)",
+             "pressure_offset": "a pressure offset of the transducer after its pegging"}
+    with open(os.path.join(out, "README.md"), "w") as f:
+        f.write(HIDDEN_README.format(
+            name=name, what=whats.get(what, "the effect `%s` of tdsim's library" % what),
+            base=HIDDEN_BASE, sigma=HIDDEN_SIGMA_BAR, mag=mag, nuis=NUISANCE, k1=k1,
+            k1c=HIDDEN_CASE["combustion.k1"], a=aa, ac=HIDDEN_CASE["heat_transfer.annand_a_main"],
+            seed=seed))
+    # the candidate of tdsim diagnose that names it: the effect, the constant's key, or none
+    cand = "" if what == "none" else HIDDEN[what][1] if what == "constant" else what
+    manifest[name] = (what, "traces", cand)
+
+
+def gen_hidden(a):
+    if not os.access(a.tdsim, os.X_OK):
+        sys.exit("gen_testbed: %s not found (run make first)" % a.tdsim)
+    root = "data/testbed/hidden"
+    sets = HIDDEN_SETS if a.hidden == "all" else [s for s in HIDDEN_SETS if s[0] == a.hidden]
+    if not sets:
+        sys.exit("gen_testbed: no hidden set %s (%s)" % (a.hidden,
+                                                         ", ".join(s[0] for s in HIDDEN_SETS)))
+    mpath = os.path.join(root, "MANIFEST.csv")
+    manifest = {}
+    if os.path.exists(mpath):
+        for r in read_rows(mpath):
+            manifest[r["set"]] = (r["hidden"], r["kind"], r.get("candidate", ""))
+    for name, what, seed in sets:
+        s = seed if a.hidden == "all" or a.seed == 518 else a.seed
+        out = a.out if (a.out and a.hidden != "all") else os.path.join(root, name)
+        gen_hidden_set(a, name, what, s, out, manifest)
+        print("gen_testbed: wrote %s (hidden %s, seed %d)" % (out, what, s))
+    if not a.out or a.hidden == "all":
+        os.makedirs(root, exist_ok=True)
+        with open(mpath, "w") as f:
+            f.write("set,hidden,kind,candidate\n")
+            for name in sorted(manifest):
+                f.write("%s,%s,%s,%s\n" % ((name,) + manifest[name]))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=None)
     ap.add_argument("--seed", type=int, default=518)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--effect", choices=sorted(EFFECTS), default="none")
+    ap.add_argument("--hidden", default=None, help="a set of HIDDEN_SETS, or all")
     ap.add_argument("--tdsim", default="build/tdsim")
     a = ap.parse_args()
+    if a.hidden:
+        return gen_hidden(a)
     out = a.out or ("data/testbed" if a.effect == "none" else "data/testbed_" + a.effect)
     if not os.access(a.tdsim, os.X_OK):
         sys.exit("gen_testbed: %s not found (run make first)" % a.tdsim)

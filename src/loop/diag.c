@@ -19,6 +19,7 @@
 #define SET_MAX (CALIB_NAME_MAX + 48)
 #define NOISE_Z 3.09            /* the 99.9 % normal quantile of the chi^2/dof band */
 #define SCREEN_STEP 0.01        /* forward-difference step, fraction of a parameter's range */
+#define SECANT_STEP 0.2         /* a one-sided parameter's secant, fraction of its range */
 
 static double now_s(void)
 {
@@ -215,18 +216,49 @@ static void add_params(const calfit_case *cc, const diag_options *o, diag_result
 
 /* ---------------------------------------------------------------- evaluations */
 
-/* The weighted residuals of a comparison (those with a sigma and a weight), m of them. */
+/* The weighted residuals of a comparison (those with a sigma and a weight), m of them, in the
+ * order of (measurement, channel, sample or row): a window's bounds may move with the
+ * parameters (the combustion's end with its rate), and with them the comparison's order. */
+typedef struct wres {
+    int meas;
+    const char *channel;
+    size_t item;
+    double r;
+} wres;
+
+static int wres_cmp(const void *pa, const void *pb)
+{
+    const wres *a = pa, *b = pb;
+    if (a->meas != b->meas)
+        return a->meas < b->meas ? -1 : 1;
+    const int c = strcmp(a->channel, b->channel);
+    if (c)
+        return c;
+    return (a->item > b->item) - (a->item < b->item);
+}
+
 static size_t weighted(const cmp_result *res, double *r, size_t m)
 {
     size_t k = 0;
+    for (size_t i = 0; i < res->nres; i++)
+        k += res->res[i].sigma > 0 && res->res[i].weight > 0;
+    if (!r || k != m)
+        return k;
+    wres *w = malloc((k ? k : 1) * sizeof *w);
+    if (!w)
+        return 0;
+    k = 0;
     for (size_t i = 0; i < res->nres; i++) {
         const cmp_residual *e = &res->res[i];
         if (!(e->sigma > 0 && e->weight > 0))
             continue;
-        if (r && k < m)
-            r[k] = e->value * sqrt(e->weight);
-        k++;
+        w[k++] = (wres){e->meas, res->ent[e->entry].channel, e->item,
+                        e->value * sqrt(e->weight)};
     }
+    qsort(w, k, sizeof *w, wres_cmp);
+    for (size_t i = 0; i < k; i++)
+        r[i] = w[i].r;
+    free(w);
     return k;
 }
 
@@ -458,7 +490,7 @@ static calfit_case *fit_case(const calfit_case *cc, int nparams, int base)
         return NULL;
     memcpy(f, cc, sizeof *f);
     if (!base)
-        f->cal.maxeval = 40 + 25 * nparams;
+        f->cal.maxeval = 60 + 30 * nparams;
     snprintf(f->cal.global, sizeof f->cal.global, "none");
     f->cal.starts = 1;
     f->cal.diff = CALIB_DIFF_FORWARD;
@@ -907,7 +939,8 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
     /* screening: one column per candidate parameter and per base parameter */
     const double ts = now_s();
     for (int c = 0; c < r->ncand; c++)
-        ncol += r->cand[c].np;
+        for (int j = 0; j < r->cand[c].np; j++)
+            ncol += 1 + r->cand[c].one_sided[j];
     ncol += r->nbase;
     cols = calloc((size_t)ncol, sizeof *cols);
     double *Jall = cols ? calloc((size_t)ncol * r->m, sizeof *Jall) : NULL;
@@ -921,19 +954,24 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
         int k = 0;
         for (int c = 0; c < r->ncand; c++) {
             diag_candidate *d = &r->cand[c];
-            for (int j = 0; j < d->np; j++, k++) {
-                column *cl = &cols[k];
-                cl->cand = c;
-                cl->par = j;
-                cl->J = Jall + (size_t)k * r->m;
-                double h = SCREEN_STEP * (d->upper[j] - d->lower[j]);
-                if (d->off[j] + h > d->upper[j])
-                    h = -h;
-                cl->h = h;
-                if (d->set[0])
-                    snprintf(cl->set[cl->nset++], SET_MAX, "%s", d->set);
-                set_text(cl->set[cl->nset++], SET_MAX, d->key[j], d->off[j] + h);
-            }
+            /* the derivative's columns, then a secant for each one-sided parameter */
+            for (int pass = 0; pass < 2; pass++)
+                for (int j = 0; j < d->np; j++) {
+                    if (pass == 1 && !d->one_sided[j])
+                        continue;
+                    column *cl = &cols[k];
+                    cl->cand = c;
+                    cl->par = j;
+                    cl->J = Jall + (size_t)k * r->m;
+                    double h = (pass ? SECANT_STEP : SCREEN_STEP) * (d->upper[j] - d->lower[j]);
+                    if (d->off[j] + h > d->upper[j])
+                        h = -h;
+                    cl->h = h;
+                    if (d->set[0])
+                        snprintf(cl->set[cl->nset++], SET_MAX, "%s", d->set);
+                    set_text(cl->set[cl->nset++], SET_MAX, d->key[j], d->off[j] + h);
+                    k++;
+                }
         }
         for (int j = 0; j < r->nbase; j++, k++) {
             column *cl = &cols[k];
@@ -988,15 +1026,22 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
         k = 0;
         for (int c = 0; c < r->ncand; c++) {
             diag_candidate *d = &r->cand[c];
-            const double *J[DIAG_MAX_P];
+            const double *J[DIAG_MAX_P], *Js[DIAG_MAX_P];
             int dir[DIAG_MAX_P], ok = 1;
             for (int j = 0; j < d->np; j++, k++) {
                 ok = ok && cols[k].ok;
                 if (cols[k].ok)
                     project_out(Q, nb, cols[k].J, r->m);
-                J[j] = cols[k].J;
+                J[j] = Js[j] = cols[k].J;
                 dir[j] = d->one_sided[j] ? (d->off[j] <= d->lower[j] ? 1 : -1) : 0;
             }
+            for (int j = 0; j < d->np; j++)
+                if (d->one_sided[j]) {
+                    ok = ok && cols[k].ok;
+                    if (cols[k].ok)
+                        project_out(Q, nb, cols[k].J, r->m);
+                    Js[j] = cols[k++].J;
+                }
             if (!ok) {
                 d->verdict = DIAG_NOT_APPLICABLE;
                 snprintf(d->improved, sizeof d->improved, "does not apply here: %.900s",
@@ -1004,7 +1049,9 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
                 d->score = 0;
                 continue;
             }
-            d->score = score_of(J, dir, d->np, rp, r->m);
+            /* the larger of the derivative's and the secant's: an effect with a threshold (a
+             * dead zone at its off value) has no derivative there */
+            d->score = fmax(score_of(J, dir, d->np, rp, r->m), score_of(Js, dir, d->np, rp, r->m));
             r->screened++;
         }
         free(Q);
