@@ -1,0 +1,337 @@
+/* tdsim diagnose: its statistics against what they claim, and the shipped hidden-effect sets
+ * treated as black boxes through the command line.
+ *
+ *  - The p-values: the chi-square tail at its tabulated 5 % points (Abramowitz & Stegun, Table
+ *    26.8), the boundary mixtures at the 5 % points of the chi-bar-square (0.5 chi^2_0 + 0.5
+ *    chi^2_1: 2.7055, Self & Liang 1987; 0.25, 0.5, 0.25 over chi^2_0..2: 4.2306, Shapiro
+ *    1985), and the one-sided mixture by simulation: the likelihood ratio of a normal mean held
+ *    >= 0 exceeds the mixture's 5 % point in 5 % of 40000 draws.
+ *  - The hidden-effect sets (data/testbed/hidden/): the tests know of each only its
+ *    MANIFEST.csv line (what is hidden, as a user would from its README), never the magnitude
+ *    or the seed.  Diagnosed with --refit over all candidates: the hidden one ranks first and
+ *    significant on at least 9 of the 10 sets with something hidden; its with_<candidate>.ini
+ *    compares at chi^2/dof in [0.7, 1.5] (the noise: 2880 residuals give 1 +- 0.03, the rest of
+ *    the band is for an imperfect fit); the sets with nothing hidden give no significant
+ *    candidate and say so; with the hidden effect excluded, the verdict names no candidate as
+ *    significant and gives the residual signature.
+ *  - The false-alarm rate at the stated level: data the model makes itself at the case's
+ *    constants (nothing missing) with noise of the stated sigma from 8 seeds of the test's own,
+ *    diagnosed over the effects with --refit: at most 2 of 8 with a significant candidate
+ *    (with Bonferroni the family's false-alarm probability is at most 0.05; P(X >= 3) for
+ *    X ~ Binomial(8, 0.05) is 0.0058, so a correct level fails this test once in 170 runs at
+ *    most, while a level of 0.3 would pass it with probability 0.55 only).
+ * To keep make check short the sets are diagnosed with --top 1 (the best-screened candidate is
+ * fitted; tdsim diagnose's default fits three) and the false alarms over the effects only.
+ */
+#include "tdtest.h"
+#include "tdcli.h"
+
+#include "tdsim/diag.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static char tmp[64];
+
+/* Field k (0-based) of a CSV line (quotes as RFC 4180) into buf. */
+static void csv_field(const char *line, int k, char *buf, size_t n)
+{
+    int f = 0;
+    size_t o = 0;
+    int q = 0;
+    buf[0] = '\0';
+    for (const char *p = line; *p && *p != '\n'; p++) {
+        if (q) {
+            if (*p == '"' && p[1] == '"')
+                p++;
+            else if (*p == '"') {
+                q = 0;
+                continue;
+            }
+        } else if (*p == '"') {
+            q = 1;
+            continue;
+        } else if (*p == ',') {
+            if (f == k)
+                break;
+            f++;
+            continue;
+        }
+        if (f == k && o + 1 < n)
+            buf[o++] = *p;
+    }
+    buf[o] = '\0';
+}
+
+/* Column named col of row `row` (1-based after the header) of a CSV file; 0 if there is none. */
+static int csv_cell(const char *path, int row, const char *col, char *buf, size_t n)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return 0;
+    static char line[65536];
+    int k = -1, r = 0, ok = 0;
+    if (fgets(line, sizeof line, f)) {
+        char name[128];
+        for (int i = 0; i < 64; i++) {
+            csv_field(line, i, name, sizeof name);
+            if (strcmp(name, col) == 0) {
+                k = i;
+                break;
+            }
+        }
+    }
+    while (k >= 0 && fgets(line, sizeof line, f))
+        if (++r == row) {
+            csv_field(line, k, buf, n);
+            ok = 1;
+            break;
+        }
+    fclose(f);
+    return ok;
+}
+
+/* The number of rows of diagnosis.csv whose verdict is "significant". */
+static int significant_rows(const char *path)
+{
+    char v[64];
+    int n = 0;
+    for (int r = 1; csv_cell(path, r, "verdict", v, sizeof v); r++)
+        n += strcmp(v, "significant") == 0;
+    return n;
+}
+
+static double chi2dof_of(const char *out)
+{
+    const char *p = strstr(out, "chi2/dof ");
+    return p ? atof(p + 9) : NAN;
+}
+
+static void test_pvalues(void **state)
+{
+    (void)state;
+    /* tabulated 5 % points: the tail is 0.05 to the table's 6 digits */
+    assert_abs(diag_chi2_sf(3.841459, 1), 0.05, 1e-6);
+    assert_abs(diag_chi2_sf(5.991465, 2), 0.05, 1e-6);
+    assert_abs(diag_chi2_sf(18.307038, 10), 0.05, 1e-6);
+    assert_abs(diag_chi2_sf(6.634897, 1), 0.01, 1e-7);
+    assert_abs(diag_chi2_sf(0.0, 3), 1.0, 0);
+    /* boundary mixtures: one one-sided parameter, two, one of two */
+    assert_abs(diag_lr_pvalue(2.705543, 1, 1), 0.05, 1e-6);
+    assert_abs(diag_lr_pvalue(4.2306, 2, 2), 0.05, 2e-5);
+    assert_abs(diag_lr_pvalue(3.841459, 1, 0), 0.05, 1e-6);
+    assert_abs(diag_lr_pvalue(0.0, 1, 1), 1.0, 0);
+    /* the 50:50 mixture by simulation: LR = n max(0, mean)^2 for N(0, 1) data held >= 0;
+     * 40000 draws: the fraction above the 5 % point is 0.05 +- 4 sd (sd 0.0011) */
+    uint64_t s = 0x9e3779b97f4a7c15ULL;
+    int above = 0;
+    const int N = 40000;
+    for (int i = 0; i < N; i++) {
+        double u[2];
+        for (int j = 0; j < 2; j++) {
+            s ^= s >> 12;
+            s ^= s << 25;
+            s ^= s >> 27;
+            u[j] = ((s * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
+        }
+        const double z = sqrt(-2 * log(u[0] + 1e-300)) * cos(2 * 3.14159265358979323846 * u[1]);
+        const double lr = z > 0 ? z * z : 0; /* the mean of n draws is z / sqrt(n) */
+        above += diag_lr_pvalue(lr, 1, 1) < 0.05;
+    }
+    assert_between((double)above / N, 0.05 - 4 * 0.0011, 0.05 + 4 * 0.0011);
+}
+
+typedef struct set {
+    char name[96], hidden[96], candidate[96];
+} set;
+
+static int manifest(set *s, int max)
+{
+    int n = 0;
+    char v[96];
+    for (int r = 1; n < max && csv_cell("data/testbed/hidden/MANIFEST.csv", r, "set", v, sizeof v);
+         r++) {
+        snprintf(s[n].name, sizeof s[n].name, "%s", v);
+        csv_cell("data/testbed/hidden/MANIFEST.csv", r, "hidden", s[n].hidden,
+                 sizeof s[n].hidden);
+        csv_cell("data/testbed/hidden/MANIFEST.csv", r, "candidate", s[n].candidate,
+                 sizeof s[n].candidate);
+        n++;
+    }
+    return n;
+}
+
+static void test_hidden_sets(void **state)
+{
+    (void)state;
+    set s[32];
+    const int n = manifest(s, 32);
+    assert_true(n >= 12);
+    int hidden = 0, first = 0, none = 0;
+    static cli_res r;
+    for (int i = 0; i < n; i++) {
+        char cas[256], out[256], csv[320];
+        snprintf(cas, sizeof cas, "data/testbed/hidden/%.96s/case.ini", s[i].name);
+        snprintf(out, sizeof out, "%s/%.96s", tmp, s[i].name);
+        RUN(&r, "diagnose", cas, "--refit", "--top", "1", "-j", "2", "--no-plots", "--quiet",
+            "--out", out);
+        assert_int_equal(r.rc, 0);
+        snprintf(csv, sizeof csv, "%s/diagnosis.csv", out);
+        char c1[96] = "", v1[64] = "";
+        csv_cell(csv, 1, "candidate", c1, sizeof c1);
+        csv_cell(csv, 1, "verdict", v1, sizeof v1);
+        if (!s[i].candidate[0]) { /* nothing hidden: nothing significant, and it says so */
+            none++;
+            assert_int_equal(significant_rows(csv), 0);
+            assert_contains(r.out, "no candidate is significant");
+            continue;
+        }
+        hidden++;
+        const int ok = strcmp(c1, s[i].candidate) == 0 && strcmp(v1, "significant") == 0;
+        first += ok;
+        if (!ok) {
+            print_message("set %s: first %s (%s), hidden %s\n", s[i].name, c1, v1,
+                          s[i].candidate);
+            continue;
+        }
+        /* switched on and fitted: the error falls to the noise */
+        char ini[400];
+        snprintf(ini, sizeof ini, "%s/with_%s.ini", out, s[i].candidate);
+        assert_int_equal(access(ini, R_OK), 0);
+        RUN(&r, "compare", ini, "-j", "2", "--no-plots", "--quiet", "--out", out);
+        assert_int_equal(r.rc, 0);
+        assert_between(chi2dof_of(r.out), 0.7, 1.5);
+    }
+    assert_true(none >= 2);
+    assert_int_equal(hidden, 10);
+    assert_true(first >= 9);
+}
+
+/* With the hidden effect excluded: no wrong candidate significant, and the signature. */
+static void test_excluded(void **state)
+{
+    (void)state;
+    static cli_res r;
+    char out[256], csv[320];
+    snprintf(out, sizeof out, "%s/crevice_excluded", tmp);
+    RUN(&r, "diagnose", "data/testbed/hidden/crevice/case.ini", "--refit", "--exclude", "crevice",
+        "--top", "1", "-j", "2", "--no-plots", "--quiet", "--out", out);
+    assert_int_equal(r.rc, 0);
+    snprintf(csv, sizeof csv, "%s/diagnosis.csv", out);
+    assert_int_equal(significant_rows(csv), 0);
+    assert_contains(r.out, "no candidate explains the error");
+    assert_contains(r.out, "residual signature: the error sits in");
+    assert_contains(r.out, "closed part of the cycle");
+    /* the excluded effect is not among the candidates */
+    char c[96];
+    for (int k = 1; csv_cell(csv, k, "candidate", c, sizeof c); k++)
+        assert_string_not_equal(c, "crevice");
+}
+
+/* Null data of the test's own: the model at the case's constants + noise, 8 seeds. */
+static void test_false_alarms(void **state)
+{
+    (void)state;
+    static cli_res r;
+    char out[256];
+    snprintf(out, sizeof out, "%s/null_model", tmp);
+    RUN(&r, "compare", "data/testbed/hidden/none_a/case.ini", "-j", "2", "--no-plots", "--quiet",
+        "--out", out);
+    assert_int_equal(r.rc, 0);
+    static double p[2][1440];
+    const char *meas[2] = {"motored", "fired"};
+    for (int m = 0; m < 2; m++) {
+        char path[320], x[32], v[32];
+        snprintf(path, sizeof path, "%s/residuals_%s.csv", out, meas[m]);
+        int n = 0;
+        for (int k = 1; csv_cell(path, k, "x", x, sizeof x); k++) {
+            csv_cell(path, k, "model", v, sizeof v);
+            const int i = (int)lround((atof(x) + 360) * 2);
+            assert_true(i >= 0 && i < 1440);
+            p[m][i] = atof(v);
+            n++;
+        }
+        assert_int_equal(n, 1440);
+    }
+    char cwd[1024];
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    int alarms = 0;
+    const int seeds = 8;
+    uint64_t s = 20261216;
+    for (int k = 0; k < seeds; k++) {
+        char d[256], path[400];
+        snprintf(d, sizeof d, "%s/null_%d", tmp, k);
+        char cmd[400];
+        snprintf(cmd, sizeof cmd, "mkdir -p %s", d);
+        assert_int_equal(system(cmd), 0);
+        for (int m = 0; m < 2; m++) {
+            snprintf(path, sizeof path, "%s/%s.txt", d, meas[m]);
+            FILE *f = fopen(path, "w");
+            assert_non_null(f);
+            fprintf(f, "crank_angle_deg\tp_bar\n");
+            for (int i = 0; i < 1440; i++) {
+                double u[2];
+                for (int j = 0; j < 2; j++) {
+                    s ^= s >> 12;
+                    s ^= s << 25;
+                    s ^= s >> 27;
+                    u[j] = ((s * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
+                }
+                const double z =
+                    sqrt(-2 * log(u[0] + 1e-300)) * cos(2 * 3.14159265358979323846 * u[1]);
+                fprintf(f, "%.1f\t%.5f\n", -360 + 0.5 * i, p[m][i] + 0.05 * z);
+            }
+            fclose(f);
+        }
+        snprintf(path, sizeof path, "%s/case.ini", d);
+        FILE *f = fopen(path, "w");
+        assert_non_null(f);
+        fprintf(f, "include = %s/data/testbed/hidden/none_a/case.ini\n[case]\nname = null_%d\n"
+                   "[measurement.motored]\nfile = motored.txt\n[measurement.fired]\n"
+                   "file = fired.txt\n", cwd, k);
+        fclose(f);
+        char o[300], csv[320];
+        snprintf(o, sizeof o, "%s/out", d);
+        RUN(&r, "diagnose", path, "--refit", "--candidates", "effects", "--top", "1", "-j", "2",
+            "--no-plots", "--quiet", "--out", o);
+        assert_int_equal(r.rc, 0);
+        snprintf(csv, sizeof csv, "%s/diagnosis.csv", o);
+        const int a = significant_rows(csv) > 0;
+        alarms += a;
+        /* the data are the model's: chi2/dof of the base is the noise's */
+        if (a)
+            print_message("false alarm with seed %d:\n%s\n", k, r.out);
+    }
+    print_message("false alarms: %d of %d at the level 0.05\n", alarms, seeds);
+    assert_true(alarms <= 2);
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    snprintf(tmp, sizeof tmp, "/tmp/tdsim_diagnose_XXXXXX");
+    return mkdtemp(tmp) ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", tmp);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_pvalues),
+        cmocka_unit_test(test_hidden_sets),
+        cmocka_unit_test(test_excluded),
+        cmocka_unit_test(test_false_alarms),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
