@@ -10,6 +10,9 @@
 #                   process and write the report beyond the model runs (target < 1 s)
 #   make bench-calibrate  the three calibrations of the shipped test-bed data (friction,
 #                   governor, combustion): times and evaluations (scripts/bench_calibrate.sh)
+#   make bench-diagnose  tdsim diagnose on the hidden-effect sets (data/testbed/hidden/: the
+#                   confusion table, chi^2/dof before and after, the times) and all candidates
+#                   of the shipped three-trace and points sets (scripts/bench_diagnose.py)
 #   make deps       install the Debian packages tdsim needs (when missing)
 #   make fuzz       build the AFL++ harness of the input readers (build/fuzz/tdfuzz-afl); runs nothing
 #   make fuzz-run   a time-limited afl-fuzz campaign: FUZZ_READER=cfg|csv|compressor|turbine|nasa7
@@ -57,7 +60,7 @@ TEST_BIN := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 TEST_COMMON_SRC := $(wildcard tests/support/*.c)
 TEST_COMMON_OBJ := $(patsubst tests/%.c,$(BUILD)/tobj/%.o,$(TEST_COMMON_SRC))
 
-.PHONY: all check run bench bench-compare bench-calibrate deps clean fuzz fuzz-run readme-figures
+.PHONY: all check run bench bench-compare bench-calibrate bench-diagnose deps clean fuzz fuzz-run readme-figures
 .SECONDARY:
 all: $(BUILD)/tdsim
 
@@ -145,6 +148,9 @@ bench-compare: $(BUILD)/tdsim
 
 bench-calibrate: $(BUILD)/tdsim
 	TDSIM_BIN=$(BUILD)/tdsim sh scripts/bench_calibrate.sh
+
+bench-diagnose: $(BUILD)/tdsim
+	@python3 scripts/bench_diagnose.py --tdsim $(BUILD)/tdsim
 
 deps:
 	sh scripts/install_deps.sh

@@ -1,8 +1,8 @@
 /* tdsim calibrate, the command: its files, its input errors, an interrupted and resumed run.
  *
  * The problem is the MWM cylinder alone on a dynamometer (cases/single_cylinder_di.ini, three
- * cycles from the first guess at each point: deterministic and a smooth function of the
- * constants) with brake torques the model made from Table 1's friction constants plus noise.
+ * cycles from the first guess at each point with the fixed steps: deterministic and a smooth
+ * function of the constants, which the adaptive default's step control is not to 1e-5) with brake torques the model made from Table 1's friction constants plus noise.
  *  - A calibration writes every file it promises, with the columns of the contract, and
  *    calibrated.ini reproduces the best point: `tdsim compare calibrated.ini` gives the
  *    objective history.csv records for it.
@@ -61,10 +61,10 @@ static void write_points(void)
 {
     char p[1200];
     snprintf(p, sizeof p, "%s/cases/single_cylinder_di.ini", root);
-    const char *three[] = {"run.until_periodic=false", "run.cycles=3"};
+    const char *three[] = {"run.until_periodic=false", "run.cycles=3", "solver.scheme=fixed"};
     td_case *c = calloc(1, sizeof *c);
     td_error err;
-    assert_ok(tdcase_load(p, three, 2, c, &err), &err);
+    assert_ok(tdcase_load(p, three, 3, c, &err), &err);
     model *m;
     assert_ok(model_create(c, NULL, &m, &err), &err);
     char text[4096];
@@ -98,7 +98,7 @@ static void write_case(const char *name, const char *calib)
     char text[4096];
     snprintf(text, sizeof text,
              "include = %s/cases/single_cylinder_di.ini\n"
-             "[run]\nuntil_periodic = false\ncycles = 3\n"
+             "[run]\nuntil_periodic = false\ncycles = 3\n[solver]\nscheme = fixed\n"
              "[measurement.dyno]\nfile = points.txt\nkind = points\n"
              "inputs = speed_rpm, injection.mass_mg\nsigma.brake_torque_Nm = 0.1\n"
              "[calibrate]\n%s",
