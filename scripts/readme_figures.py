@@ -21,7 +21,8 @@ CLAIMS below): then the text must be revisited, not just the numbers.
 
 Outputs go to build/readme-figures/.  `--reuse` (for working on this script) skips a command
 whose outputs are already there; its timings are then as old as those outputs.
-`--only=calibration` runs only the calibration walk and rewrites only its figures.
+`--only=calibration` runs only the calibration walk and rewrites only its figures;
+`--only=diagnosis` the same for the diagnosis walk and the hidden-effect sets.
 Standard library only (python3 from Debian).
 """
 
@@ -388,6 +389,9 @@ def run_all():
 
     # the calibration walk (cases/calibrate_*.ini and the README's chained case)
     R["calibration"] = calibration_runs()
+
+    # the diagnosis walk and the hidden-effect sets (data/testbed/hidden/)
+    R["diagnosis"] = diagnosis_runs()
 
     # timings last, on an otherwise idle script: make bench three times (best and range), the
     # memory at 100 and 1000 cycles, the single cylinder, the test suite
@@ -1027,6 +1031,9 @@ def figures(R, eng, cyl, summ):
     cb, cf = calibration_blocks(R["calibration"], C, measured)
     B.update(cb)
     F.update(cf)
+    db, df = diagnosis_blocks(R["diagnosis"], C, measured)
+    B.update(db)
+    F.update(df)
     return B, F, C
 
 
@@ -1411,6 +1418,95 @@ def calibration_blocks(K, C, measured):
     return B, F
 
 
+# ------------------------------------------------------------------------------ diagnosis
+
+DIAG_SET = "crevice"  # the README's walk
+
+
+def diagnosis_runs():
+    """The walk of "Add it and watch the error fall" on one hidden set, and every hidden set
+    diagnosed (the confusion table)."""
+    base = os.path.join(OUT, "diagnose")
+    os.makedirs(base, exist_ok=True)
+    case = "data/testbed/hidden/%s/case.ini" % DIAG_SET
+    R = {}
+    R["compare"], _, _, _ = tdsim(["compare", case, "--out", os.path.join(base, "compare"),
+                                   "-j", "2", "--no-plots", "--quiet"], "diagnose_compare")
+    R["excluded"], _, R["excluded_wall"], _ = tdsim(
+        ["diagnose", case, "--refit", "--exclude", DIAG_SET, "-j", "2", "--no-plots", "--quiet",
+         "--out", os.path.join(base, "excluded")], "diagnose_excluded",
+        [os.path.join(base, "excluded", "diagnosis.csv")])
+    d = os.path.join(base, "first")
+    R["first"], _, R["first_wall"], _ = tdsim(
+        ["diagnose", case, "--refit", "-j", "2", "--no-plots", "--quiet", "--out", d],
+        "diagnose_first", [os.path.join(d, "diagnosis.csv")])
+    R["after"], _, _, _ = tdsim(["compare", os.path.join(d, "with_%s.ini" % DIAG_SET), "--out",
+                                 os.path.join(base, "after"), "-j", "2", "--no-plots", "--quiet"],
+                                "diagnose_after")
+    R["first_csv"] = read_csv(os.path.join(d, "diagnosis.csv"))
+    sets = []
+    for m in read_csv("data/testbed/hidden/MANIFEST.csv"):
+        o = os.path.join(base, "set_" + m["set"])
+        out, _, wall, _ = tdsim(["diagnose", "data/testbed/hidden/%s/case.ini" % m["set"],
+                                 "--refit", "-j", "2", "--no-plots", "--quiet", "--out", o],
+                                "diagnose_set_" + m["set"], [os.path.join(o, "diagnosis.csv")])
+        sets.append((m, out, wall, read_csv(os.path.join(o, "diagnosis.csv"))))
+    R["sets"] = sets
+    return R
+
+
+def diagnosis_blocks(R, C, measured):
+    """The blocks and inline figures of "Add it and watch the error fall", and its claims."""
+    B, F = {}, {}
+    for name in ("compare", "excluded", "first", "after"):
+        B["diagnose_" + name] = "\n".join([measured(), "", "```", R[name].rstrip("\n"), "```"])
+    cb = chi2_dof(R["compare"], "compare (hidden set)")
+    ca = chi2_dof(R["after"], "compare (with the effect)")
+    F["dg_chi_before"] = f(cb, 1)
+    F["dg_chi_after"] = f(ca, 3)
+    F["dg_wall"] = f(R["first_wall"], 0)
+    ex = R["excluded"]
+    C.append(("diagnosis: with the crevice excluded nothing is significant",
+              "no candidate explains the error" in ex))
+    C.append(("diagnosis: the signature says the closed part of the cycle",
+              "closed part of the cycle" in ex))
+    C.append(("diagnosis: the crevice ranks first and significant",
+              R["first_csv"][0]["candidate"] == DIAG_SET and
+              R["first_csv"][0]["verdict"] == "significant"))
+    C.append(("diagnosis: with the crevice chi2/dof falls into [0.7, 1.5]", 0.7 <= ca <= 1.5))
+    rows, ok, n, walls, partial = [], 0, 0, [], set()
+    for m, out, wall, rs in R["sets"]:
+        top = rs[0]
+        sig_ = top["verdict"] == "significant"
+        first = top["candidate"] if sig_ else "none significant"
+        base = re.search(r"chi2/dof ([\d.e+-]+)\n", out)
+        mres = int(re.search(r"against (\d+) values", out).group(1))
+        nbase = int(re.search(r"base refitted \((\d+) param", out).group(1))
+        dof_after = f(float(top["chi2_after"]) / (mres - nbase - len(top["params"].split())), 3) \
+            if sig_ else "–"
+        if m["candidate"]:
+            n += 1
+            ok += first == m["candidate"]
+        walls.append(wall)
+        if sig_ and len(rs) > 1 and rs[1]["verdict"] == "significant":
+            partial.add("%s / %s" % (top["candidate"], rs[1]["candidate"]))
+        second = "%s (%s)" % (rs[1]["candidate"], rs[1]["verdict"]) if len(rs) > 1 else ""
+        rows.append(["`%s`" % m["set"], m["candidate"] or "nothing", first,
+                     f(float(base.group(1)), 3) if base else "?", dof_after, second,
+                     "%.0f s" % wall])
+    B["diagnose_sets"] = "\n".join([
+        measured(), "",
+        table(["set", "hidden", "ranked first (significant)", "χ²/dof base", "χ²/dof with it",
+               "second", "time"], rows), "",
+        "The hidden one ranked first on %d of %d sets; the sets without gave no significant "
+        "candidate; %s." % (ok, n, "no two significant candidates tied" if not partial else
+                            "significant together: " + ", ".join(sorted(partial)))])
+    F["dg_first"] = "%d of %d" % (ok, n)
+    F["dg_time_max"] = f(max(walls), 0)
+    C.append(("diagnosis: the hidden effect ranks first on at least 9 of the 10 sets", ok >= 9))
+    return B, F
+
+
 # ------------------------------------------------------------------------------ the README
 
 # (names are lower case: the README's prose can show the markers with NAME)
@@ -1503,15 +1599,47 @@ def only_calibration():
                                                                          len(inline)))
 
 
+def only_diagnosis():
+    """--only=diagnosis: the diagnosis walk's blocks alone, the rest of the README untouched."""
+    os.makedirs(OUT, exist_ok=True)
+    cpu, cores = machine()
+    load = load_average()
+    date = datetime.date.today().isoformat()
+    rev = commit()
+    measured = lambda extra="": ("*Run by `make readme-figures` on %s, %d cores, %s (tdsim %s; "
+                                 "load average %.1f)%s.*" % (cpu, cores, date, rev, load, extra))
+    C = []
+    blocks, inline = diagnosis_blocks(diagnosis_runs(), C, measured)
+    false = [c for c, ok in C if not ok]
+    if false:
+        raise Missing("statements of the README's text are no longer true; revise the text:\n  "
+                      + "\n  ".join(false))
+    with open(README) as fh:
+        text = fh.read()
+
+    def sub(m):
+        return m.group(1) + wrap(blocks[m.group(2)]).rstrip("\n") + "\n" + m.group(4) \
+            if m.group(2) in blocks else m.group(0)
+    new = BLOCK.sub(sub, text)
+    new = INLINE.sub(lambda m: m.group(1) + inline[m.group(2)] + m.group(4)
+                     if m.group(2) in inline else m.group(0), new)
+    if new != text:
+        with open(README + ".tmp", "w") as fh:
+            fh.write(new)
+        os.replace(README + ".tmp", README)
+    print("readme_figures: %s: %d diagnosis blocks, %d inline figures" % (README, len(blocks),
+                                                                       len(inline)))
+
+
 def main():
     os.chdir(ROOT)
     if not os.access(TDSIM, os.X_OK) or not os.path.exists("build/libtdsim.a"):
         die("build/tdsim and build/libtdsim.a are needed: run `make readme-figures`")
     if ONLY:
-        if ONLY != ["calibration"]:
-            die("--only: only --only=calibration is known")
+        if ONLY not in (["calibration"], ["diagnosis"]):
+            die("--only: only --only=calibration and --only=diagnosis are known")
         try:
-            only_calibration()
+            only_calibration() if ONLY == ["calibration"] else only_diagnosis()
         except Missing as e:
             die(str(e))
         return

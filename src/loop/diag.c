@@ -198,7 +198,13 @@ static void add_params(const calfit_case *cc, const diag_options *o, diag_result
                 const double eps = 1e-9 * (fabs(v) + 1);
                 lo = fmax(lo, d->min + ((d->flags & PARAM_MIN_EXCL) ? eps : 0));
                 hi = fmin(hi, d->max - ((d->flags & PARAM_MAX_EXCL) ? eps : 0));
-                if (!(lo < v && v < hi))
+                /* a value at the end of its range (a combustion efficiency of 1) can only move
+                 * one way: a one-sided candidate with its off value at the bound */
+                if (v >= hi)
+                    hi = v;
+                if (v <= lo)
+                    lo = v;
+                if (!(lo < hi) || v < lo || v > hi)
                     continue;
                 diag_candidate *c = &r->cand[r->ncand++];
                 memset(c, 0, sizeof *c);
@@ -209,6 +215,7 @@ static void add_params(const calfit_case *cc, const diag_options *o, diag_result
                 c->off[0] = v;
                 c->lower[0] = lo;
                 c->upper[0] = hi;
+                c->one_sided[0] = v <= lo || v >= hi;
             }
         }
     }
@@ -1152,11 +1159,21 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
                      "distinguishable with this data: their Delta AIC differ by %.2f (< 2)",
                      a->name, b->name, corr, fabs(a->delta_aic - b->delta_aic));
             probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate);
+            if (!r->separate[0] || strstr(r->separate, "by 0.") || strstr(r->separate, "by 1.") ||
+                strstr(r->separate, "by 2."))
+                snprintf(r->separate, sizeof r->separate, "none of the probes tried (a motored "
+                         "run at the case's point, the case at 0.75 and 1.25 x its speed) "
+                         "separates %s from %s by 3 sigma or more: to these measurements they "
+                         "are the same", a->name, b->name);
         } else if (sa) {
-            snprintf(r->verdict, sizeof r->verdict, "%s: significant (p = %.3g, %s), chi2/dof "
-                     "%.4g -> %.4g, explains %.0f %% of the excess over the noise",
-                     a->name, a->p_value, corr, r->chi2_base / r->dof_base,
-                     a->chi2_after / a->dof, a->explained_pct);
+            int w = snprintf(r->verdict, sizeof r->verdict, "%s: significant (p = %.3g, %s), "
+                             "chi2/dof %.4g -> %.4g, explains %.0f %% of the excess over the "
+                             "noise", a->name, a->p_value, corr, r->chi2_base / r->dof_base,
+                             a->chi2_after / a->dof, a->explained_pct);
+            if (sb && w > 0 && (size_t)w < sizeof r->verdict)
+                snprintf(r->verdict + w, sizeof r->verdict - (size_t)w, "; %s is significant "
+                         "too but its Delta AIC is worse by %.3g (>= 2: the data prefer %s)",
+                         b->name, b->delta_aic - a->delta_aic, a->name);
         } else if (r->noise_like_base) {
             snprintf(r->verdict, sizeof r->verdict, "no candidate is significant (%s): the "
                      "residual is noise-like (chi2/dof %.4g)", corr,
