@@ -753,8 +753,9 @@ static size_t fitted_sets(const diag_candidate *c, char (*buf)[SET_MAX], size_t 
     return n;
 }
 
-static void probes(const evaluator *ev0, const calfit_case *cc, const diag_options *o,
-                   const diag_candidate *A, const diag_candidate *B, char *out, size_t outn)
+/* Returns the largest separation found (sigma units; 0: none). */
+static double probes(const evaluator *ev0, const calfit_case *cc, const diag_options *o,
+                     const diag_candidate *A, const diag_candidate *B, char *out, size_t outn)
 {
     evaluator ev = *ev0;
     ev.nbase = 0; /* the fitted candidates carry their base values */
@@ -785,7 +786,7 @@ static void probes(const evaluator *ev0, const calfit_case *cc, const diag_optio
         lb[nb] = probe[k];
         double *tmp = malloc(ev.m * sizeof *tmp);
         if (!tmp)
-            return;
+            return bestsep;
         td_error e;
         memset(&ra, 0, sizeof ra);
         memset(&rb, 0, sizeof rb);
@@ -815,6 +816,7 @@ static void probes(const evaluator *ev0, const calfit_case *cc, const diag_optio
         cmp_result_free(&ra);
         cmp_result_free(&rb);
     }
+    return bestsep;
 }
 
 /* ---------------------------------------------------------------- the run */
@@ -1158,9 +1160,7 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
             snprintf(r->verdict, sizeof r->verdict, "%s and %s are both significant (%s) and not "
                      "distinguishable with this data: their Delta AIC differ by %.2f (< 2)",
                      a->name, b->name, corr, fabs(a->delta_aic - b->delta_aic));
-            probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate);
-            if (!r->separate[0] || strstr(r->separate, "by 0.") || strstr(r->separate, "by 1.") ||
-                strstr(r->separate, "by 2."))
+            if (probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate) < 3)
                 snprintf(r->separate, sizeof r->separate, "none of the probes tried (a motored "
                          "run at the case's point, the case at 0.75 and 1.25 x its speed) "
                          "separates %s from %s by 3 sigma or more: to these measurements they "
