@@ -271,6 +271,7 @@ static size_t weighted(const cmp_result *res, double *r, size_t m)
 
 typedef struct evaluator {
     const cmp *cm;
+    cmp_memo *base_memo;        /* the base point's runs (kept), or NULL */
     const volatile int *interrupt;
     char base[CALIB_MAX_PARAMS][SET_MAX];
     int nbase;
@@ -279,8 +280,9 @@ typedef struct evaluator {
 
 /* Run the comparison with the base point and extra sets; r (m) its weighted residuals; keep
  * (may be NULL) receives the comparison. */
-static td_status evaluate(const evaluator *ev, const char *const *extra, size_t nextra, int jobs,
-                          double *r, double *chi2, cmp_result *keep, td_error *err)
+static td_status evaluate_memo(const evaluator *ev, const char *const *extra, size_t nextra,
+                               int jobs, cmp_memo *memo, double *r, double *chi2,
+                               cmp_result *keep, td_error *err)
 {
     const char *sets[CALIB_MAX_PARAMS + 16];
     size_t n = 0;
@@ -290,7 +292,8 @@ static td_status evaluate(const evaluator *ev, const char *const *extra, size_t 
         sets[n++] = extra[j];
     cmp_result res;
     memset(&res, 0, sizeof res);
-    const cmp_options co = {.jobs = jobs, .sets = sets, .nsets = n, .interrupt = ev->interrupt};
+    const cmp_options co = {.jobs = jobs, .sets = sets, .nsets = n, .interrupt = ev->interrupt,
+                            .memo = memo};
     td_status st = cmp_evaluate(ev->cm, &co, &res, err);
     if (!st && weighted(&res, NULL, 0) != ev->m)
         st = td_fail(err, TD_ERR_INPUT, "the comparison gave %zu values with a sigma, not %zu",
@@ -310,6 +313,12 @@ static td_status evaluate(const evaluator *ev, const char *const *extra, size_t 
     else
         cmp_result_free(&res);
     return st;
+}
+
+static td_status evaluate(const evaluator *ev, const char *const *extra, size_t nextra, int jobs,
+                          double *r, double *chi2, cmp_result *keep, td_error *err)
+{
+    return evaluate_memo(ev, extra, nextra, jobs, NULL, r, chi2, keep, err);
 }
 
 /* One column of the screening Jacobian. */
@@ -332,9 +341,15 @@ typedef struct pool {
     const diag_options *o;
 } pool;
 
+/* Each worker's memo starts every run from, and reuses, the base point's kept runs (warm
+ * starts: a steady-state search from the base's state; a measurement-side change runs nothing). */
 static void *worker(void *arg)
 {
     pool *P = arg;
+    cmp_memo *memo = NULL;
+    td_error me;
+    if (P->ev->base_memo && cmp_memo_create(P->ev->cm, P->ev->base_memo, 0, &memo, &me) != TD_OK)
+        memo = NULL;
     for (;;) {
         pthread_mutex_lock(&P->mu);
         const int i = P->next++;
@@ -345,7 +360,7 @@ static void *worker(void *arg)
         const char *s[2] = {c->set[0], c->set[1]};
         td_error e;
         td_error_clear(&e);
-        c->ok = evaluate(P->ev, s, (size_t)c->nset, 1, c->J, NULL, NULL, &e) == TD_OK;
+        c->ok = evaluate_memo(P->ev, s, (size_t)c->nset, 1, memo, c->J, NULL, NULL, &e) == TD_OK;
         if (c->ok)
             for (size_t k = 0; k < P->ev->m; k++)
                 c->J[k] = (c->J[k] - P->r0[k]) / c->h;
@@ -357,6 +372,7 @@ static void *worker(void *arg)
             P->o->progress(P->o->progress_ctx, "screening", d, P->ncol);
         pthread_mutex_unlock(&P->mu);
     }
+    cmp_memo_free(memo);
     return NULL;
 }
 
@@ -625,10 +641,13 @@ static void signature(const cmp *cm, const cmp_result *b, char *buf, size_t n)
     if (b->nrank == 0)
         return;
     /* where: the shares by window kind */
-    double closed = 0, open = 0, comb = 0, pts = 0, cyc = 0, total = 0;
+    double closed = 0, open = 0, comb = 0, pts = 0, cyc = 0, total = 0, motored = 0;
     for (size_t k = 0; k < b->nrank; k++) {
         const cmp_entry *e = &b->ent[b->rank[k]];
         total += e->share_pct;
+        if (cmp_data(cm, e->meas)->kind == MEAS_TRACE && b->m[e->meas].tr.motored &&
+            strcmp(e->window, "gas_exchange") != 0)
+            motored += e->share_pct;
         if (strcmp(e->window, "gas_exchange") == 0)
             open += e->share_pct;
         else if (strcmp(e->window, "combustion") == 0)
@@ -691,8 +710,11 @@ static void signature(const cmp *cm, const cmp_result *b, char *buf, size_t n)
         if (fabs(rho) * sqrt((double)nt) > 3 && fabs(rho) > 0.3) {
             ADD(", the difference %s with pressure (r = %.2f)", rho > 0 ? "grows" : "falls", rho);
             said = 1;
-            if (rho > 0 && closed >= 0.8 * (closed + open) && comb < 0.5 * closed)
-                ADD(": like a leak or a storage volume (charge leaving the chamber near TDC)");
+            if (rho > 0 && closed >= 0.8 * (closed + open) &&
+                (comb < 0.5 * closed || motored >= 5))
+                ADD(": like a leak or a storage volume (charge leaving the chamber near TDC%s)",
+                    motored >= 5 ? "; it shows in the motored trace too, without combustion"
+                                 : "");
             else if (rho < 0 && closed >= 0.8 * (closed + open))
                 ADD(": like too little charge or energy at high pressure");
         }
@@ -925,9 +947,12 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
         st = td_fail(err, TD_ERR_NOMEM, "out of memory");
         goto done;
     }
-    st = evaluate(&ev, NULL, 0, o.jobs, r0, &r->chi2_base, &r->before, err);
+    st = cmp_memo_create(cm, NULL, 0, &ev.base_memo, err);
+    if (!st)
+        st = evaluate_memo(&ev, NULL, 0, o.jobs, ev.base_memo, r0, &r->chi2_base, &r->before, err);
     if (st)
         goto done;
+    cmp_memo_accept(ev.base_memo);
     r->dof_base = (int)r->m - r->nbase;
     r->noise_like_base = r->chi2_base / r->dof_base <= noise_limit(r->dof_base);
     /* candidates */
@@ -1191,6 +1216,7 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
 done:
     free(cols);
     free(r0);
+    cmp_memo_free(ev.base_memo);
     cmp_free(cm);
     r->time_total = now_s() - t0;
     return st;
