@@ -24,8 +24,10 @@
  * Fits.  The top candidates by score (top), each with NLopt over its parameters (and the base
  * parameters under refit) from the base point with the effect at off (calfit_).
  *
- * Test.  The likelihood ratio Delta chi^2 = chi^2_base - chi^2_after (the sigmas known: the
- * log-likelihood ratio times 2).  Its null distribution is chi^2_p for p parameters inside
+ * Test.  The likelihood ratio Delta chi^2 = chi^2_null - chi^2_after (the sigmas known: the
+ * log-likelihood ratio times 2), chi^2_null the lowest of the base fit's and, with refit, of the
+ * chi^2 at each candidate fit's base values with the candidate off (one evaluation each: a base
+ * fit that stopped short of its optimum would otherwise credit every candidate with the rest).  Its null distribution is chi^2_p for p parameters inside
  * their bounds; a parameter whose off value is its bound (a one-sided effect, e.g. a leak area
  * >= 0) makes it the chi-bar-square mixture sum_i C(q, i) 2^-q chi^2_{p-q+i} for q such
  * parameters (Self & Liang 1987; for one parameter the 50:50 mixture of 0 and chi^2_1, Chernoff
@@ -119,6 +121,8 @@ typedef struct diag_result {
     double base_x[CALIB_MAX_PARAMS];
     double chi2_case;           /* the case as it is */
     double chi2_base;           /* after the base refit (= chi2_case without) */
+    double chi2_null;           /* the null's: the lowest of chi2_base and the chi^2 at each
+                                   fit's base values with its candidate off (refit) */
     int dof_base;
     cmp_result before;          /* the comparison at the base point */
     int ncand;

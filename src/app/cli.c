@@ -1340,6 +1340,9 @@ static void print_diagnosis(FILE *out, const diag_result *r, const char *dir)
     else
         fprintf(out, "; chi2 %.6g", r->chi2_base);
     fprintf(out, ", chi2/dof %.4g\n", r->chi2_base / r->dof_base);
+    if (r->chi2_null < r->chi2_base)
+        fprintf(out, "the null model at a fit's base values has chi2 %.6g: the tests are against "
+                     "it (the base fit stopped short of its optimum)\n", r->chi2_null);
     fprintf(out, "%4s  %-32s %-10s %12s %10s %10s %9s  %s\n", "rank", "candidate", "kind",
             "chi2_after", "delta_aic", "p_value", "explained", "verdict");
     for (int c = 0; c < r->ncand && c < 10; c++) {

@@ -1113,6 +1113,36 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
             snprintf(d->improved, sizeof d->improved, "its fit failed: %.900s", fe.msg);
         }
     }
+    /* The null model at each fit's base values (the candidate at off): the base fit's budget
+     * may have stopped short of its optimum, and a candidate's fit, moving the base parameters
+     * too, would then be credited with the rest.  The lowest of these and the base fit's chi^2
+     * is the null's (an upper bound on its minimum: the test stays conservative). */
+    r->chi2_null = r->chi2_base;
+    if (r->nbase > 0) {
+        double *tmp = malloc(r->m * sizeof *tmp);
+        for (int c = 0; tmp && c < r->ncand; c++) {
+            const diag_candidate *d = &r->cand[c];
+            if (!d->fitted)
+                continue;
+            evaluator e0 = ev;
+            e0.nbase = 0;
+            char sb[CALIB_MAX_PARAMS][SET_MAX];
+            const char *sl[CALIB_MAX_PARAMS];
+            const calib_result *cr = calfit_result(d->fit);
+            size_t ns = 0;
+            for (size_t j = (size_t)d->np; j < calfit_count(d->fit); j++) {
+                set_text(sb[ns], SET_MAX, calfit_param(d->fit, j)->name, cr->x[j]);
+                sl[ns] = sb[ns];
+                ns++;
+            }
+            double x2;
+            td_error fe;
+            if (evaluate(&e0, sl, ns, o.jobs, tmp, &x2, NULL, &fe) == TD_OK && x2 < r->chi2_null)
+                r->chi2_null = x2;
+            r->evaluations++;
+        }
+        free(tmp);
+    }
     r->time_fits = now_s() - tf;
     /* the statistics */
     {
@@ -1129,10 +1159,10 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
                 }
                 continue;
             }
-            d->delta_chi2 = fmax(0, r->chi2_base - d->chi2_after);
+            d->delta_chi2 = fmax(0, r->chi2_null - d->chi2_after);
             d->delta_aic = 2 * d->np - d->delta_chi2;
             d->delta_bic = d->np * log((double)r->m) - d->delta_chi2;
-            const double excess = r->chi2_base - r->dof_base;
+            const double excess = r->chi2_null - r->dof_base;
             d->explained_pct = excess > 0 ? fmin(100, fmax(0, 100 * d->delta_chi2 / excess)) : 0;
             if (best < 0 || d->chi2_after < r->cand[best].chi2_after)
                 best = c;
@@ -1290,7 +1320,7 @@ td_status diag_write(const diag_result *r, const char *dir, const char *case_pat
         }
         fprintf(f, "%d,%s,%s,", c + 1, d->name, diag_kind_name(d->kind));
         csv_text(f, keys);
-        csv_num(f, r->chi2_base);
+        csv_num(f, r->chi2_null);
         csv_num(f, d->chi2_after);
         csv_num(f, d->delta_aic);
         csv_num(f, d->p_value);
