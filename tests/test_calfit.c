@@ -77,7 +77,14 @@ static model *engine(const char *name, const char *const *sets, size_t n, td_cas
     *c = calloc(1, sizeof **c);
     assert_non_null(*c);
     td_error err;
-    assert_ok(tdcase_load(p, sets, n, *c, &err), &err);
+    /* the paper's fixed steps: the outputs a smooth function of the constants (the single
+     * cylinder's adaptive default is not, to the tolerances these tests check) */
+    const char *all[64];
+    assert_true(n < 63);
+    for (size_t i = 0; i < n; i++)
+        all[i] = sets[i];
+    all[n] = "solver.scheme=fixed";
+    assert_ok(tdcase_load(p, all, n + 1, *c, &err), &err);
     model *m = NULL;
     assert_ok(model_create(*c, NULL, &m, &err), &err);
     return m;
@@ -173,7 +180,7 @@ static void write_dyno_case(const char *name, const char *file, const char *inpu
 {
     char text[8192];
     snprintf(text, sizeof text,
-             "include = %s/cases/single_cylinder_di.ini\n"
+             "include = %s/cases/single_cylinder_di.ini\n[solver]\nscheme = fixed\n"
              "[measurement.dyno]\nfile = %s\nkind = points\ninputs = %s\n"
              "sigma.brake_torque_Nm = %g\n%s",
              root, file, inputs, sigma, more);
@@ -859,7 +866,7 @@ static void test_combustion_from_traces(void **state)
         {"operating.speed_rpm=950", "injection.mass_mg=80"}};
     char text[8192];
     size_t k = (size_t)snprintf(text, sizeof text,
-                                "include = %s/cases/single_cylinder_di.ini\n"
+                                "include = %s/cases/single_cylinder_di.ini\n[solver]\nscheme = fixed\n"
                                 "[combustion]\nk1 = 0.0096\nk2 = 850000\nact_K = 6600\n"
                                 "[heat_transfer]\nannand_a_main = 0.5\n"
                                 "[run]\nuntil_periodic = false\ncycles = 4\n", root);
@@ -879,7 +886,8 @@ static void test_combustion_from_traces(void **state)
              "heat_transfer.annand_a_main\n"
              "bounds.combustion.k1 = 0.002 0.03\nscale.combustion.k1 = log\n"
              "bounds.combustion.k2 = 2e5 5e6\nscale.combustion.k2 = log\n"
-             "bounds.combustion.act_K = 5000 11000\nbounds.heat_transfer.annand_a_main = 0.2 0.9\n");
+             "bounds.combustion.act_K = 5000 11000\nbounds.heat_transfer.annand_a_main = 0.2 0.9\n"
+             "xtol_rel = 1e-6\n");
     put_file("traces.ini", text);
     loaded L;
     load("traces.ini", NULL, 0, &L);
