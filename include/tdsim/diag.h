@@ -10,6 +10,9 @@
  * within the registry's range (a key set to auto, or 0, is left out).  Keys of [calibrate]
  * params are not candidates (with refit they are the base).
  *
+ * Measurements: every one of the case with its own weight (the fits ignore a [calibrate]
+ * measurements selection, so that the fits' chi^2 and the screening's are the same sum).
+ *
  * Base.  Without refit the case as it is; with refit the case's [calibrate] params fitted first
  * (calfit_), so that an effect is not judged against a mis-calibrated base; every candidate is
  * then fitted jointly with them.

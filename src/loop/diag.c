@@ -514,6 +514,9 @@ static calfit_case *fit_case(const calfit_case *cc, int nparams, int base)
     memcpy(f, cc, sizeof *f);
     if (!base)
         f->cal.maxeval = 60 + 30 * nparams;
+    /* every measurement of the case with its own weight, as the screening sees them (a
+     * [calibrate] measurements selection is the calibration's, not the diagnosis's) */
+    snprintf(f->cal.measurements, sizeof f->cal.measurements, "all");
     snprintf(f->cal.global, sizeof f->cal.global, "none");
     f->cal.starts = 1;
     f->cal.diff = CALIB_DIFF_FORWARD;
