@@ -586,6 +586,20 @@ static void default_out_dir(char *dir, size_t n, const sweep_case *P, const cfg 
     snprintf(dir, n, "out/%s", text_dir_label(label, sizeof label, name));
 }
 
+/* The command's output folder: --out, or out/<case> with the command's own subfolder (sub: NULL
+ * for none), so that one command never overwrites another's reports. */
+static void command_out_dir(char *dir, size_t n, const cli_args *a, const sweep_case *P,
+                            const cfg *c, const char *sub)
+{
+    if (a->out_dir) {
+        snprintf(dir, n, "%s", a->out_dir);
+        return;
+    }
+    default_out_dir(dir, n, P, c);
+    if (sub)
+        strncat(dir, sub, n - strlen(dir) - 1);
+}
+
 static void print_summary(FILE *out, const record_summary *s, const char *dir)
 {
     fprintf(out, "status: %s\n", s->stalled ? "stalled" : "ok");
@@ -648,13 +662,7 @@ static int cmd_run(const cli_args *a, const volatile int *intr, FILE *out, FILE 
     if (a->plain)
         P->c.steady.method = STEADY_PLAIN;
     char dir[1024];
-    if (a->out_dir) {
-        snprintf(dir, sizeof dir, "%s", a->out_dir);
-    } else {
-        default_out_dir(dir, sizeof dir, P, c);
-        if (steady) /* the steady state's own folder: it never overwrites a run's reports */
-            strncat(dir, "/steady", sizeof dir - strlen(dir) - 1);
-    }
+    command_out_dir(dir, sizeof dir, a, P, c, steady ? "/steady" : NULL);
     log_ctx lc = {err, a->quiet};
     model_run_opts ro = {.mode = steady ? MODEL_STEADY : MODEL_TRANSIENT,
                          .sim = {.out_dir = steady ? NULL : dir, .traces = a->traces,
@@ -963,12 +971,7 @@ static int cmd_compare(const cli_args *a, const volatile int *intr, FILE *out, F
         st = td_fail(&e, TD_ERR_INPUT, "%s names no measurement: add a [measurement.NAME] section "
                      "with file and kind (see tdsim params measurement)", a->case_path);
     char dir[1024];
-    if (a->out_dir) {
-        snprintf(dir, sizeof dir, "%s", a->out_dir);
-    } else {
-        default_out_dir(dir, sizeof dir, P, c);
-        strncat(dir, "/compare", sizeof dir - strlen(dir) - 1);
-    }
+    command_out_dir(dir, sizeof dir, a, P, c, "/compare");
     model *m = NULL;
     cmp *cm = NULL;
     cmp_result r;
@@ -1240,12 +1243,7 @@ static int cmd_calibrate(const cli_args *a, const volatile int *intr, FILE *out,
         return rc;
     const calfit_case *cc = (const calfit_case *)P;
     char dir[1024];
-    if (a->out_dir) {
-        snprintf(dir, sizeof dir, "%s", a->out_dir);
-    } else {
-        default_out_dir(dir, sizeof dir, P, c);
-        strncat(dir, "/calibrate", sizeof dir - strlen(dir) - 1);
-    }
+    command_out_dir(dir, sizeof dir, a, P, c, "/calibrate");
     td_error e;
     td_error_clear(&e);
     model *m = NULL;
@@ -1385,12 +1383,7 @@ static int cmd_diagnose(const cli_args *a, const volatile int *intr, FILE *out, 
         return rc;
     const calfit_case *cc = (const calfit_case *)P;
     char dir[1024];
-    if (a->out_dir) {
-        snprintf(dir, sizeof dir, "%s", a->out_dir);
-    } else {
-        default_out_dir(dir, sizeof dir, P, c);
-        strncat(dir, "/diagnose", sizeof dir - strlen(dir) - 1);
-    }
+    command_out_dir(dir, sizeof dir, a, P, c, "/diagnose");
     td_error e;
     td_error_clear(&e);
     model *m = NULL;
