@@ -193,10 +193,12 @@ static void test_options_per_command(void **state)
 static void test_help_lists_options(void **state)
 {
     (void)state;
-    static const char *const cmds[] = {"run", "steady", "sweep", "compare", "bench", "check",
-                                       "plot", "params"};
-    static const char *const opts[] = {"--out", "--set", "--traces", "--no-plots",
-                                       "--quiet", "--plain", "-j", "--cycles"};
+    static const char *const cmds[] = {"run",     "steady",   "sweep", "compare", "calibrate",
+                                       "diagnose", "bench",   "check", "plot",    "params",
+                                       "effects"};
+    static const char *const opts[] = {"--out",    "--set",   "--traces", "--no-plots",
+                                       "--quiet",  "--plain", "-j",       "--cycles",
+                                       "--resume", "--refit", "--csv"};
     for (size_t c = 0; c < sizeof cmds / sizeof cmds[0]; c++) {
         cli_res h;
         RUN(&h, "help", cmds[c]);
@@ -226,6 +228,13 @@ static void test_help_lists_options(void **state)
     RUN(&r, "--help");
     assert_contains(r.out, "  check CASE.ini    read and validate a case");
     assert_contains(r.out, "  compare CASE.ini  compare the model with the case's");
+    /* every command is in the overview */
+    for (size_t c = 0; c < sizeof cmds / sizeof cmds[0]; c++) {
+        char line[48];
+        snprintf(line, sizeof line, "\n  %s ", cmds[c]);
+        if (!strstr(r.out, line))
+            fail_msg("tdsim --help does not list %s", cmds[c]);
+    }
 }
 
 /* A per-cylinder key of a cylinder the engine does not have is an error where it was set. */
