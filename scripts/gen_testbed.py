@@ -348,7 +348,7 @@ def hidden_trace(exe, sets, work, tag):
 
 HIDDEN_CASE_INI = """; A hidden-effect set for tdsim diagnose (data/testbed/hidden/README.md; this set's README.md).
 ; Made by scripts/gen_testbed.py --hidden {name}: do not edit.
-include = ../../../../{base}
+include = {base}
 
 [case]
 name = hidden_{name}
@@ -441,7 +441,9 @@ def gen_hidden_set(a, name, what, seed, out, manifest):
     finally:
         shutil.rmtree(work, ignore_errors=True)
     with open(os.path.join(out, "case.ini"), "w") as f:
-        f.write(HIDDEN_CASE_INI.format(name=name, base=HIDDEN_BASE,
+        # the engine's case from wherever the set is written (--out)
+        base = os.path.relpath(os.path.abspath(HIDDEN_BASE), os.path.abspath(out))
+        f.write(HIDDEN_CASE_INI.format(name=name, base=base,
                                        k1=HIDDEN_CASE["combustion.k1"],
                                        a=HIDDEN_CASE["heat_transfer.annand_a_main"], meas=meas))
     whats = {"none": "nothing: the engine is the model's, but for the nuisance deviations",

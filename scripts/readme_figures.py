@@ -1582,8 +1582,9 @@ def rewrite(texts, blocks, inline):
     return out
 
 
-def only_calibration():
-    """--only=calibration: the walk's blocks alone, the rest of the README untouched."""
+def only_part(what, runs, blocks_of):
+    """--only=WHAT: that walk's blocks alone (runs() makes its runs, blocks_of(R, C, measured)
+    its blocks and inline figures), the rest of the README untouched."""
     os.makedirs(OUT, exist_ok=True)
     cpu, cores = machine()
     load = load_average()
@@ -1592,7 +1593,7 @@ def only_calibration():
     measured = lambda extra="": ("*Run by `make readme-figures` on %s, %d cores, %s (tdsim %s; "
                                  "load average %.1f)%s.*" % (cpu, cores, date, rev, load, extra))
     C = []
-    blocks, inline = calibration_blocks(calibration_runs(), C, measured)
+    blocks, inline = blocks_of(runs(), C, measured)
     false = [c for c, ok in C if not ok]
     if false:
         raise Missing("statements of the README's text are no longer true; revise the text:\n  "
@@ -1610,51 +1611,21 @@ def only_calibration():
         with open(README + ".tmp", "w") as fh:
             fh.write(new)
         os.replace(README + ".tmp", README)
-    print("readme_figures: %s: %d calibration blocks, %d inline figures" % (README, len(blocks),
-                                                                         len(inline)))
-
-
-def only_diagnosis():
-    """--only=diagnosis: the diagnosis walk's blocks alone, the rest of the README untouched."""
-    os.makedirs(OUT, exist_ok=True)
-    cpu, cores = machine()
-    load = load_average()
-    date = datetime.date.today().isoformat()
-    rev = commit()
-    measured = lambda extra="": ("*Run by `make readme-figures` on %s, %d cores, %s (tdsim %s; "
-                                 "load average %.1f)%s.*" % (cpu, cores, date, rev, load, extra))
-    C = []
-    blocks, inline = diagnosis_blocks(diagnosis_runs(), C, measured)
-    false = [c for c, ok in C if not ok]
-    if false:
-        raise Missing("statements of the README's text are no longer true; revise the text:\n  "
-                      + "\n  ".join(false))
-    with open(README) as fh:
-        text = fh.read()
-
-    def sub(m):
-        return m.group(1) + wrap(blocks[m.group(2)]).rstrip("\n") + "\n" + m.group(4) \
-            if m.group(2) in blocks else m.group(0)
-    new = BLOCK.sub(sub, text)
-    new = INLINE.sub(lambda m: m.group(1) + inline[m.group(2)] + m.group(4)
-                     if m.group(2) in inline else m.group(0), new)
-    if new != text:
-        with open(README + ".tmp", "w") as fh:
-            fh.write(new)
-        os.replace(README + ".tmp", README)
-    print("readme_figures: %s: %d diagnosis blocks, %d inline figures" % (README, len(blocks),
-                                                                       len(inline)))
+    print("readme_figures: %s: %d %s blocks, %d inline figures" % (README, len(blocks), what,
+                                                                 len(inline)))
 
 
 def main():
     os.chdir(ROOT)
     if not os.access(TDSIM, os.X_OK) or not os.path.exists("build/libtdsim.a"):
         die("build/tdsim and build/libtdsim.a are needed: run `make readme-figures`")
+    parts = {"calibration": (calibration_runs, calibration_blocks),
+             "diagnosis": (diagnosis_runs, diagnosis_blocks)}
     if ONLY:
-        if ONLY not in (["calibration"], ["diagnosis"]):
+        if len(ONLY) != 1 or ONLY[0] not in parts:
             die("--only: only --only=calibration and --only=diagnosis are known")
         try:
-            only_calibration() if ONLY == ["calibration"] else only_diagnosis()
+            only_part(ONLY[0], *parts[ONLY[0]])
         except Missing as e:
             die(str(e))
         return

@@ -5,6 +5,7 @@
 #include "tdtest.h"
 
 #include "tdsim/cfg.h"
+#include "tdsim/csv.h"
 #include "tdsim/param.h"
 #include "tdsim/text.h"
 #include "tdsim/units.h"
@@ -1545,6 +1546,19 @@ static void test_join_path(void **state)
     assert_int_equal(text_join_path(out, sizeof out, "out/ab", "b.csv", &err), TD_ERR_IO);
     assert_non_null(strstr(err.msg, "out/ab/b.csv: path too long"));
     assert_string_equal(out, "");
+    /* the report writer's form: dir/name written through its temporary file, or the same error */
+    csv_writer w;
+    assert_ok(csv_writer_open_in(&w, "build", "test_cfg_join.csv", &err), &err);
+    csv_put_str(&w, "x");
+    csv_end_row(&w);
+    assert_ok(csv_writer_commit(&w, &err), &err);
+    struct stat st;
+    assert_int_equal(stat("build/test_cfg_join.csv", &st), 0);
+    remove("build/test_cfg_join.csv");
+    char dir[1200];
+    memset(dir, 'd', sizeof dir - 1);
+    dir[sizeof dir - 1] = '\0';
+    assert_int_equal(csv_writer_open_in(&w, dir, "b.csv", &err), TD_ERR_IO);
 }
 
 /* Run every test. */

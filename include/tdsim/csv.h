@@ -60,6 +60,9 @@ typedef struct csv_writer {
 /* Open PATH's temporary file for writing. */
 td_status csv_writer_open(csv_writer *w, const char *path, td_error *err);
 
+/* The same for dir/name (text_join_path: a path that does not fit is an error). */
+td_status csv_writer_open_in(csv_writer *w, const char *dir, const char *name, td_error *err);
+
 /* Write one header or text cell; rows are ended with csv_end_row. */
 void csv_put_str(csv_writer *w, const char *s);
 

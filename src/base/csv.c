@@ -236,6 +236,14 @@ td_status csv_writer_open(csv_writer *w, const char *path, td_error *err)
     return TD_OK;
 }
 
+td_status csv_writer_open_in(csv_writer *w, const char *dir, const char *name, td_error *err)
+{
+    char path[sizeof w->path];
+    memset(w, 0, sizeof *w);
+    const td_status st = text_join_path(path, sizeof path, dir, name, err);
+    return st ? st : csv_writer_open(w, path, err);
+}
+
 void csv_put_str(csv_writer *w, const char *s)
 {
     if (!w->f)

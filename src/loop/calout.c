@@ -416,11 +416,8 @@ static const char *bound_name(int b)
 static td_status write_parameters(const char *dir, const calfit *f, const calib_result *r,
                                   td_error *err)
 {
-    char path[CALOUT_PATH_MAX];
     csv_writer w;
-    td_status st = text_join_path(path, sizeof path, dir, "parameters.csv", err);
-    if (!st)
-        st = csv_writer_open(&w, path, err);
+    td_status st = csv_writer_open_in(&w, dir, "parameters.csv", err);
     if (st)
         return st;
     static const char *const head[] = {"name",     "unit",      "initial",   "fitted",
@@ -452,11 +449,8 @@ static td_status write_parameters(const char *dir, const calfit *f, const calib_
 static td_status write_correlation(const char *dir, const calfit *f, const calib_result *r,
                                    td_error *err)
 {
-    char path[CALOUT_PATH_MAX];
     csv_writer w;
-    td_status st = text_join_path(path, sizeof path, dir, "correlation.csv", err);
-    if (!st)
-        st = csv_writer_open(&w, path, err);
+    td_status st = csv_writer_open_in(&w, dir, "correlation.csv", err);
     if (st)
         return st;
     const size_t n = calfit_count(f);
@@ -476,11 +470,8 @@ static td_status write_correlation(const char *dir, const calfit *f, const calib
 static td_status write_identifiability(const char *dir, const calfit *f, const calib_result *r,
                                        td_error *err)
 {
-    char path[CALOUT_PATH_MAX];
     csv_writer w;
-    td_status st = text_join_path(path, sizeof path, dir, "identifiability.csv", err);
-    if (!st)
-        st = csv_writer_open(&w, path, err);
+    td_status st = csv_writer_open_in(&w, dir, "identifiability.csv", err);
     if (st)
         return st;
     const size_t n = calfit_count(f);

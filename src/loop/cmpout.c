@@ -54,11 +54,8 @@ static const char *at_what(const cmp *c, const cmp_entry *e)
 static td_status write_compare(const cmp *c, const cmp_result *r, const char *dir,
                                cmpout_outcome *out, td_error *err)
 {
-    char path[PATH_MAX_];
     csv_writer w;
-    td_status st = text_join_path(path, sizeof path, dir, "compare.csv", err);
-    if (!st)
-        st = csv_writer_open(&w, path, err);
+    td_status st = csv_writer_open_in(&w, dir, "compare.csv", err);
     if (st)
         return st;
     static const char *const head[] = {"measurement", "kind", "channel", "unit", "window", "n",
@@ -107,11 +104,8 @@ static td_status write_compare(const cmp *c, const cmp_result *r, const char *di
 static td_status write_features(const cmp_result *r, const char *dir, cmpout_outcome *out,
                                 td_error *err)
 {
-    char path[PATH_MAX_];
     csv_writer w;
-    td_status st = text_join_path(path, sizeof path, dir, "features.csv", err);
-    if (!st)
-        st = csv_writer_open(&w, path, err);
+    td_status st = csv_writer_open_in(&w, dir, "features.csv", err);
     if (st)
         return st;
     static const char *const head[] = {"measurement", "feature", "measured", "model",
@@ -137,12 +131,10 @@ static td_status write_features(const cmp_result *r, const char *dir, cmpout_out
 static td_status write_residuals(const cmp_result *r, int mi, const char *dir,
                                  cmpout_outcome *out, td_error *err)
 {
-    char name[CMPOUT_NAME_MAX], path[PATH_MAX_];
+    char name[CMPOUT_NAME_MAX];
     snprintf(name, sizeof name, "residuals_%s.csv", r->m[mi].name);
     csv_writer w;
-    td_status st = text_join_path(path, sizeof path, dir, name, err);
-    if (!st)
-        st = csv_writer_open(&w, path, err);
+    td_status st = csv_writer_open_in(&w, dir, name, err);
     if (st)
         return st;
     static const char *const head[] = {"channel", "window", "x", "measured", "model",
@@ -175,12 +167,10 @@ static td_status write_trace(const cmp_result *r, int mi, const char *dir, cmpou
                              td_error *err)
 {
     const cmp_trace_out *t = &r->m[mi].tr;
-    char name[CMPOUT_NAME_MAX], path[PATH_MAX_];
+    char name[CMPOUT_NAME_MAX];
     snprintf(name, sizeof name, "trace_%s.csv", r->m[mi].name);
     csv_writer w;
-    td_status st = text_join_path(path, sizeof path, dir, name, err);
-    if (!st)
-        st = csv_writer_open(&w, path, err);
+    td_status st = csv_writer_open_in(&w, dir, name, err);
     if (st)
         return st;
     static const char *const head[] = {"angle_deg", "p_measured_bar", "p_model_bar",
