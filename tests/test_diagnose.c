@@ -33,6 +33,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 static char tmp[64];
@@ -77,7 +78,7 @@ static int csv_cell(const char *path, int row, const char *col, char *buf, size_
     int k = -1, r = 0, ok = 0;
     if (fgets(line, sizeof line, f)) {
         char name[128];
-        for (int i = 0; i < 64; i++) {
+        for (int i = 0; i < 1024; i++) { /* steady.csv has ~200 columns */
             csv_field(line, i, name, sizeof name);
             if (strcmp(name, col) == 0) {
                 k = i;
@@ -310,6 +311,107 @@ static void test_false_alarms(void **state)
     assert_true(alarms <= 2);
 }
 
+/* One cylinder's faulty injector on the six-cylinder engine, the data the model's own (no
+ * noise) at two full-load-like points on the dynamometer with the fault on cylinder 4 at a fuel
+ * factor of 0.8835: the candidates are one per cylinder (injector_fault_cyl1..6), the fourth
+ * ranks first and significant, its fit recovers the factor (to 0.002: the steady state's
+ * tolerance, 2e-4 of the outputs, against an imep sensitivity of ~1 per unit factor), and its
+ * with_injector_fault_cyl4.ini puts the fault on cylinder 4.  Also --measurements (the case
+ * has a second measurement, which the diagnosis must leave out: its file is not even valid
+ * data for the engine's points, 40 bar imep). */
+static void test_one_cylinder(void **state)
+{
+    (void)state;
+    char d[128], path[256], pts[256], cwd[200];
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    snprintf(d, sizeof d, "%s/one_cyl", tmp);
+    assert_int_equal(mkdir(d, 0755), 0);
+    static const char *const rack[2] = {"9.35", "11.15"}, *const rpm[2] = {"1235", "1480"};
+    static const char *const cols[] = {"imep_bar_cyl1", "imep_bar_cyl2", "imep_bar_cyl3",
+                                       "imep_bar_cyl4", "imep_bar_cyl5", "imep_bar_cyl6",
+                                       "pmax_bar_cyl1", "pmax_bar_cyl4"};
+    snprintf(pts, sizeof pts, "%s/points.txt", d);
+    FILE *f = fopen(pts, "w");
+    assert_non_null(f);
+    fprintf(f, "speed_rpm rack_mm");
+    for (size_t c = 0; c < sizeof cols / sizeof cols[0]; c++)
+        fprintf(f, " %s", cols[c]);
+    fprintf(f, "\n");
+    for (int p = 0; p < 2; p++) {
+        char o[200], sp[64], rk[64], csv[240];
+        cli_res r;
+        snprintf(o, sizeof o, "%s/truth%d", d, p);
+        snprintf(sp, sizeof sp, "operating.speed_rpm=%s", rpm[p]);
+        snprintf(rk, sizeof rk, "operating.rack_mm=%s", rack[p]);
+        RUN(&r, "steady", "cases/load_step_10_75.ini", "--set", "crank.mode=fixed_speed", "--set",
+            sp, "--set", rk, "--set", "effects.injector_fault=on", "--set",
+            "injector_fault.cylinder=4", "--set", "injector_fault.fuel_factor=0.8835", "--quiet",
+            "--out", o);
+        assert_int_equal(r.rc, 0);
+        snprintf(csv, sizeof csv, "%s/steady.csv", o);
+        fprintf(f, "%s %s", rpm[p], rack[p]);
+        for (size_t c = 0; c < sizeof cols / sizeof cols[0]; c++) {
+            char v[64];
+            assert_true(csv_cell(csv, 1, cols[c], v, sizeof v));
+            fprintf(f, " %s", v);
+        }
+        fprintf(f, "\n");
+    }
+    fclose(f);
+    snprintf(path, sizeof path, "%s/bad.txt", d);
+    f = fopen(path, "w");
+    assert_non_null(f);
+    fprintf(f, "speed_rpm rack_mm imep_bar_cyl1\n1250 9 40\n");
+    fclose(f);
+    snprintf(path, sizeof path, "%s/case.ini", d);
+    /* the other measurement first: the sigmas that follow are the points' */
+    f = fopen(path, "w");
+    assert_non_null(f);
+    fprintf(f, "include = %s/cases/load_step_10_75.ini\n[case]\nname = one_cyl\n"
+               "[measurement.other]\nfile = bad.txt\nkind = points\ninputs = speed_rpm, rack_mm\n"
+               "sigma.imep_bar_cyl1 = 0.08\n"
+               "[measurement.pts]\nfile = points.txt\nkind = points\ninputs = speed_rpm, rack_mm\n",
+            cwd);
+    for (int k = 1; k <= 6; k++)
+        fprintf(f, "sigma.imep_bar_cyl%d = 0.08\n", k);
+    fprintf(f, "sigma.pmax_bar_cyl1 = 0.8\nsigma.pmax_bar_cyl4 = 0.8\n");
+    fclose(f);
+    char o[200], csv[240], cell[256];
+    snprintf(o, sizeof o, "%s/out", d);
+    cli_res r;
+    RUN(&r, "diagnose", path, "--candidates", "effects", "--effects", "injector_fault",
+        "--measurements", "pts", "--top", "2", "-j", "2", "--no-plots", "--quiet", "--out", o);
+    if (r.rc != 0)
+        print_message("%s\n%s\n", r.out, r.err);
+    assert_int_equal(r.rc, 0);
+    snprintf(csv, sizeof csv, "%s/diagnosis.csv", o);
+    int seen = 0;
+    for (int row = 1; row <= 6; row++) {
+        assert_true(csv_cell(csv, row, "candidate", cell, sizeof cell));
+        seen |= strncmp(cell, "injector_fault_cyl", 18) == 0 ? 1 << (cell[18] - '1') : 0;
+    }
+    assert_int_equal(seen, 0x3f); /* one candidate per cylinder, nothing engine-wide */
+    assert_true(csv_cell(csv, 1, "candidate", cell, sizeof cell));
+    assert_string_equal(cell, "injector_fault_cyl4");
+    assert_true(csv_cell(csv, 1, "verdict", cell, sizeof cell));
+    assert_string_equal(cell, "significant");
+    assert_true(csv_cell(csv, 1, "fitted_values", cell, sizeof cell));
+    print_message("injector_fault_cyl4 fitted at %s (truth 0.8835)\n", cell);
+    assert_true(fabs(atof(cell) - 0.8835) < 0.002);
+    snprintf(path, sizeof path, "%s/with_injector_fault_cyl4.ini", o);
+    f = fopen(path, "r");
+    assert_non_null(f);
+    static char text[8192];
+    const size_t n = fread(text, 1, sizeof text - 1, f);
+    text[n] = '\0';
+    fclose(f);
+    assert_contains(text, "cylinder = 4");
+    /* --measurements names what is not there: exit 2 with the case's list */
+    RUN(&r, "diagnose", path, "--measurements", "pts nope", "--quiet", "--out", o);
+    assert_int_equal(r.rc, 2);
+    assert_contains(r.err, "'nope' is not a measurement of the case");
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -332,6 +434,7 @@ int main(void)
         cmocka_unit_test(test_hidden_sets),
         cmocka_unit_test(test_excluded),
         cmocka_unit_test(test_false_alarms),
+        cmocka_unit_test(test_one_cylinder),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

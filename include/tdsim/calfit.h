@@ -98,6 +98,13 @@ typedef struct calfit_options {
     const volatile int *interrupt;
 } calfit_options;
 
+/* The measurements of in that list names ("all", or NAME[:WEIGHT] ..., the weight multiplying
+ * the measurement's own), into out; at names the list in messages ("FILE:LINE: calibrate.
+ * measurements", "--measurements").  A fired trace whose TDC comes from a motored one
+ * (tdc_from) needs that one listed too. */
+td_status calfit_select_measurements(const meas_case *in, const char *list, const char *at,
+                                     meas_case *out, td_error *err);
+
 typedef struct calfit calfit; /* opaque: the problem, its comparison, memos and result */
 
 /* Build the problem of a loaded case (origins: where its values came from, for messages) on the

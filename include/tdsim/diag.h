@@ -8,7 +8,10 @@
  * PARAM_FIT key of the model (per cylinder key_cylN for a per-cylinder key of an engine of
  * several cylinders): "this constant is wrong", two-sided, bounds 0.6 .. 1.6 x the case's value
  * within the registry's range (a key set to auto, or 0, is left out).  Keys of [calibrate]
- * params are not candidates (with refit they are the base).
+ * params are not candidates (with refit they are the base).  On an engine of several
+ * cylinders an effect of one cylinder (an INT key "cylinder": injector_fault) is a candidate
+ * per cylinder, NAME_cylK, and an effect with a per-cylinder fit key (blowby's area) is one for
+ * the engine (every cylinder alike) and one per cylinder, NAME_cylK (the others at off).
  *
  * Measurements: every one of the case with its own weight (the fits ignore a [calibrate]
  * measurements selection, so that the fits' chi^2 and the screening's are the same sum).
@@ -26,6 +29,12 @@
  *
  * Fits.  The top candidates by score (top), each with NLopt over its parameters (and the base
  * parameters under refit) from the base point with the effect at off (calfit_).
+ *
+ * Fresh evaluations.  A fit's own chi^2 comes from its chain of warm starts (each run from the
+ * best point's state so far); the steady state found depends on its start by the search's
+ * tolerance, and the lowest of a fit's evaluations is biased low by that noise.  The test's
+ * numbers are therefore from runs that start alike, every job from the base point's state:
+ * each fitted point and, with refit, the null at its base values are run again so.
  *
  * Test.  The likelihood ratio Delta chi^2 = chi^2_null - chi^2_after (the sigmas known: the
  * log-likelihood ratio times 2), chi^2_null the lowest of the base fit's and, with refit, of the
@@ -70,6 +79,7 @@ struct cfg;
 
 #define DIAG_MAX_CAND 160
 #define DIAG_MAX_P 4            /* parameters of one candidate */
+#define DIAG_MAX_SET 2          /* fixed overrides of one candidate (its switch, ...) */
 #define DIAG_NAME 96
 #define DIAG_TEXT 1024
 
@@ -89,6 +99,7 @@ typedef struct diag_options {
     int candidates;             /* DIAG_CAND_ bits */
     const char *effects;        /* only these effects (blank/comma list; NULL: all) */
     const char *exclude;        /* leave out these effects or keys */
+    const char *measurements;   /* only these, NAME[:WEIGHT] ... (NULL or "all": every one) */
     int top;                    /* candidates fitted (<= 0: 3) */
     double level;               /* of the test (<= 0: 0.05) */
     const volatile int *interrupt;
@@ -103,7 +114,8 @@ typedef struct diag_candidate {
     char key[DIAG_MAX_P][DIAG_NAME];
     double off[DIAG_MAX_P], lower[DIAG_MAX_P], upper[DIAG_MAX_P];
     int one_sided[DIAG_MAX_P];  /* its off value is a bound */
-    char set[DIAG_NAME];        /* "effects.blowby=on", or "" */
+    char set[DIAG_MAX_SET][DIAG_NAME]; /* "effects.blowby=on", "blowby.area_mm2=0" ... */
+    int nset;
     double score;               /* screening: linearised chi^2 drop */
     int fitted;
     double chi2_after;          /* NaN: not fitted */

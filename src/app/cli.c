@@ -220,7 +220,8 @@ static const char *const usage_calibrate =
 
 static const char *const usage_diagnose =
     "usage: tdsim diagnose CASE.ini [--effects LIST] [--exclude LIST] [--candidates effects|params|all]\n"
-    "                               [--refit] [--top N] [-j N] [--out DIR] [--set S.K=V]...\n"
+    "                               [--measurements LIST] [--refit] [--top N] [-j N] [--out DIR]\n"
+    "                               [--set S.K=V]...\n"
     "                               [--no-plots] [--quiet]\n"
     "\n"
     "Which physical effect is missing, or which constant is wrong.  The candidates are the effects\n"
@@ -247,6 +248,8 @@ static const char *const usage_diagnose =
     "  --effects LIST     only these effects (comma or blank separated)\n"
     "  --exclude LIST     leave out these effects or keys\n"
     "  --candidates WHAT  effects, params or all (default all)\n"
+    "  --measurements LIST  only these measurements of the case, NAME[:WEIGHT] (comma or blank\n"
+    "                     separated; default all, each with its own weight)\n"
     "  --refit            fit the case's [calibrate] params first and jointly with each candidate\n"
     "  --top N            candidates fitted (1..20; default 3)\n"
     "  --out DIR          output directory\n"
@@ -291,7 +294,7 @@ enum {
     OPT_WARM = 1 << 10,   /* --warm-from S.K=V */
     OPT_RESUME = 1 << 11, /* --resume */
     OPT_CSV = 1 << 12,    /* --csv */
-    OPT_DIAG = 1 << 13    /* --effects LIST --exclude LIST --candidates WHAT --refit --top N */
+    OPT_DIAG = 1 << 13    /* --effects --exclude --candidates --measurements LIST, --refit, --top N */
 };
 
 /* A command: its name, the options it takes, what its one argument is (NULL: none required,
@@ -331,7 +334,7 @@ typedef struct cli_args {
     int traces, plots, quiet, plain, cycles, jobs, reference, resume, csv;
     const char *baseline;  /* bench: "S.K=V;S.K=V" */
     const char *warm_from; /* bench: S.K=V */
-    const char *effects, *exclude; /* diagnose */
+    const char *effects, *exclude, *measurements; /* diagnose */
     int candidates, refit, top;
 } cli_args;
 
@@ -364,7 +367,7 @@ static void option_list(unsigned options, char *buf, size_t n)
                  {OPT_NO_PLOTS, "--no-plots"}, {OPT_QUIET, "--quiet"},
                  {OPT_REFERENCE, "--reference"}, {OPT_BASELINE, "--baseline"},
                  {OPT_WARM, "--warm-from"}, {OPT_RESUME, "--resume"},
-                 {OPT_CSV, "--csv"}, {OPT_DIAG, "--effects --exclude --candidates --refit --top"}};
+                 {OPT_CSV, "--csv"}, {OPT_DIAG, "--effects --exclude --candidates --measurements --refit --top"}};
     size_t used = 0;
     buf[0] = '\0';
     for (size_t i = 0; i < sizeof names / sizeof names[0] && used < n; i++) {
@@ -410,7 +413,7 @@ static unsigned option_of(const char *s)
     if (strcmp(s, "--csv") == 0)
         return OPT_CSV;
     if (strcmp(s, "--effects") == 0 || strcmp(s, "--exclude") == 0 ||
-        strcmp(s, "--candidates") == 0 || strcmp(s, "--refit") == 0 || strcmp(s, "--top") == 0)
+        strcmp(s, "--measurements") == 0 || strcmp(s, "--candidates") == 0 || strcmp(s, "--refit") == 0 || strcmp(s, "--top") == 0)
         return OPT_DIAG;
     return 0;
 }
@@ -495,6 +498,8 @@ static int parse_args(int argc, char **argv, int first, cli_args *a, FILE *err)
                 a->effects = argv[++i];
             } else if (strcmp(s, "--exclude") == 0) {
                 a->exclude = argv[++i];
+            } else if (strcmp(s, "--measurements") == 0) {
+                a->measurements = argv[++i];
             } else if (strcmp(s, "--top") == 0) {
                 if (parse_count(argv[++i], 1, 20, &a->top) != 0)
                     return usage_error(err, "--top must be a count (1..20), got", argv[i]);
@@ -1402,6 +1407,7 @@ static int cmd_diagnose(const cli_args *a, const volatile int *intr, FILE *out, 
     progress_ctx pc = {err};
     const diag_options o = {.jobs = a->jobs, .refit = a->refit, .candidates = a->candidates,
                             .effects = a->effects, .exclude = a->exclude, .top = a->top,
+                            .measurements = a->measurements,
                             .interrupt = intr, .progress = a->quiet ? NULL : diag_progress,
                             .progress_ctx = &pc};
     if (!st)

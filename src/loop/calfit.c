@@ -486,18 +486,11 @@ static td_status build_params(calfit *f, const calfit_case *cc, const struct cfg
     return TD_OK;
 }
 
-/* The measurements fitted: all, or those `measurements` lists, with their weights multiplied. */
-static td_status select_measurements(calfit *f, const calfit_case *cc, const struct cfg *origins,
-                                     td_error *err)
+td_status calfit_select_measurements(const meas_case *in, const char *list, const char *at,
+                                     meas_case *out, td_error *err)
 {
-    f->mc = malloc(sizeof *f->mc);
-    if (!f->mc)
-        return td_fail(err, TD_ERR_NOMEM, "out of memory");
-    memcpy(f->mc, &cc->mc, sizeof *f->mc);
-    const int n = meas_count(&cc->mc);
-    char at[PARAM_STR_MAX + 64];
-    where(origins, "measurements", at, sizeof at);
-    const char *list = cc->cal.measurements;
+    memcpy(out, in, sizeof *out);
+    const int n = meas_count(in);
     while (*list == ' ' || *list == '\t')
         list++;
     if (strcmp(list, "all") == 0 || !*list)
@@ -518,14 +511,14 @@ static td_status select_measurements(calfit *f, const calfit_case *cc, const str
         }
         int k = -1;
         for (int i = 0; i < n; i++)
-            if (strcmp(cc->mc.meas[i].name, w) == 0)
+            if (strcmp(in->meas[i].name, w) == 0)
                 k = i;
         if (k < 0) {
             char names[1024] = "";
             size_t used = 0;
             for (int i = 0; i < n && used < sizeof names; i++)
                 used += (size_t)snprintf(names + used, sizeof names - used, "%s%s", i ? ", " : "",
-                                         cc->mc.meas[i].name);
+                                         in->meas[i].name);
             return td_fail(err, TD_ERR_INPUT, "%s: '%.64s' is not a measurement of the case "
                            "(its measurements: %s)", at, w, n ? names : "none");
         }
@@ -537,19 +530,19 @@ static td_status select_measurements(calfit *f, const calfit_case *cc, const str
     int kept = 0;
     for (int i = 0; i < n; i++)
         if (take[i]) {
-            f->mc->meas[kept] = cc->mc.meas[i];
-            f->mc->meas[kept].weight *= weight[i];
+            out->meas[kept] = in->meas[i];
+            out->meas[kept].weight *= weight[i];
             kept++;
         }
     for (int i = kept; i < MEAS_MAX; i++)
-        memset(&f->mc->meas[i], 0, sizeof f->mc->meas[i]);
+        memset(&out->meas[i], 0, sizeof out->meas[i]);
     for (int i = 0; i < kept; i++) { /* a fired trace's TDC from a motored one not listed */
-        const meas_params *p = &f->mc->meas[i];
+        const meas_params *p = &out->meas[i];
         if (!p->tdc_from[0])
             continue;
         int there = 0;
         for (int k = 0; k < kept; k++)
-            there |= strcmp(f->mc->meas[k].name, p->tdc_from) == 0;
+            there |= strcmp(out->meas[k].name, p->tdc_from) == 0;
         if (!there)
             return td_fail(err, TD_ERR_INPUT, "%s: measurement.%s takes its TDC shift from "
                            "measurement.%s (tdc_from), which is not listed: list it too (%s:0 "
@@ -557,6 +550,18 @@ static td_status select_measurements(calfit *f, const calfit_case *cc, const str
                            p->tdc_from);
     }
     return TD_OK;
+}
+
+/* The measurements fitted: all, or those `measurements` lists, with their weights multiplied. */
+static td_status select_measurements(calfit *f, const calfit_case *cc, const struct cfg *origins,
+                                     td_error *err)
+{
+    f->mc = malloc(sizeof *f->mc);
+    if (!f->mc)
+        return td_fail(err, TD_ERR_NOMEM, "out of memory");
+    char at[PARAM_STR_MAX + 64];
+    where(origins, "measurements", at, sizeof at);
+    return calfit_select_measurements(&cc->mc, cc->cal.measurements, at, f->mc, err);
 }
 
 /* ---------------------------------------------------------------- residuals */

@@ -132,28 +132,73 @@ static int is_base_key(const diag_result *r, const char *key)
     return 0;
 }
 
-static void add_effects(const effect_list *l, int kind, const diag_options *o, diag_result *r)
+/* An effect of one cylinder (an INT key "cylinder": injector_fault) or with a per-cylinder fit
+ * key (blowby's ring-pack area) on an engine of several cylinders: a candidate per cylinder,
+ * NAME_cylK ("the injector of cylinder 4 is faulty", "cylinder 2 leaks"), besides the
+ * engine-wide one of the per-cylinder kind. */
+static const param_desc *effect_key(const effect_desc *d, const char *key)
+{
+    for (size_t j = 0; j < d->section->n; j++)
+        if (strcmp(d->section->params[j].key, key) == 0)
+            return &d->section->params[j];
+    return NULL;
+}
+
+static void add_effect(const effect_desc *d, int kind, int cyl, int selector, diag_result *r)
+{
+    diag_candidate *c = &r->cand[r->ncand];
+    memset(c, 0, sizeof *c);
+    if (cyl > 0)
+        snprintf(c->name, sizeof c->name, "%s_cyl%d", d->name, cyl);
+    else
+        snprintf(c->name, sizeof c->name, "%s", d->name);
+    c->kind = kind;
+    snprintf(c->set[c->nset++], DIAG_NAME, "effects.%s=on", d->name);
+    if (cyl > 0 && selector)
+        snprintf(c->set[c->nset++], DIAG_NAME, "%s.cylinder=%d", d->name, cyl);
+    for (int k = 0; k < d->nfit && c->np < DIAG_MAX_P; k++) {
+        const effect_fit *f = &d->fit[k];
+        const param_desc *pd = effect_key(d, f->key);
+        if (cyl > 0 && !selector && pd && pd->type == PARAM_REAL_CYL) {
+            /* the others at the off value, this cylinder's fitted (applied after the sets) */
+            if (c->nset < DIAG_MAX_SET)
+                snprintf(c->set[c->nset++], DIAG_NAME, "%s.%s=%.10g", d->name, f->key, f->off);
+            snprintf(c->key[c->np], DIAG_NAME, "%s.%s_cyl%d", d->name, f->key, cyl);
+        } else {
+            snprintf(c->key[c->np], DIAG_NAME, "%s.%s", d->name, f->key);
+        }
+        c->off[c->np] = f->off;
+        c->lower[c->np] = f->lower;
+        c->upper[c->np] = f->upper;
+        c->one_sided[c->np] = f->off <= f->lower || f->off >= f->upper;
+        c->np++;
+    }
+    r->ncand++;
+}
+
+static void add_effects(const effect_list *l, int kind, int ncyl, const diag_options *o,
+                        diag_result *r)
 {
     for (int i = 0; i < l->n && r->ncand < DIAG_MAX_CAND; i++) {
         const effect_desc *d = l->fx[i];
         if (d->nfit < 1 || (o->effects && !in_list(o->effects, d->name)) ||
             in_list(o->exclude, d->name))
             continue;
-        diag_candidate *c = &r->cand[r->ncand];
-        memset(c, 0, sizeof *c);
-        snprintf(c->name, sizeof c->name, "%s", d->name);
-        c->kind = kind;
-        snprintf(c->set, sizeof c->set, "effects.%s=on", d->name);
-        for (int k = 0; k < d->nfit && c->np < DIAG_MAX_P; k++) {
-            const effect_fit *f = &d->fit[k];
-            snprintf(c->key[c->np], DIAG_NAME, "%s.%s", d->name, f->key);
-            c->off[c->np] = f->off;
-            c->lower[c->np] = f->lower;
-            c->upper[c->np] = f->upper;
-            c->one_sided[c->np] = f->off <= f->lower || f->off >= f->upper;
-            c->np++;
+        const param_desc *sel = effect_key(d, "cylinder");
+        const int selector = ncyl > 1 && sel && sel->type == PARAM_INT;
+        int per = 0;
+        for (int k = 0; k < d->nfit && ncyl > 1 && !selector; k++) {
+            const param_desc *pd = effect_key(d, d->fit[k].key);
+            per |= pd && pd->type == PARAM_REAL_CYL;
         }
-        r->ncand++;
+        if (!selector)
+            add_effect(d, kind, 0, 0, r);
+        for (int cyl = 1; (selector || per) && cyl <= ncyl && r->ncand < DIAG_MAX_CAND; cyl++) {
+            char name[DIAG_NAME];
+            snprintf(name, sizeof name, "%s_cyl%d", d->name, cyl);
+            if (!in_list(o->exclude, name))
+                add_effect(d, kind, cyl, selector, r);
+        }
     }
 }
 
@@ -324,7 +369,7 @@ static td_status evaluate(const evaluator *ev, const char *const *extra, size_t 
 /* One column of the screening Jacobian. */
 typedef struct column {
     int cand, par;              /* cand -1: base parameter par */
-    char set[2][SET_MAX];
+    char set[DIAG_MAX_SET + 1][SET_MAX];
     int nset;
     double h;                   /* the step, user units */
     double *J;                  /* m */
@@ -357,7 +402,9 @@ static void *worker(void *arg)
         if (i >= P->ncol || (P->ev->interrupt && *P->ev->interrupt))
             break;
         column *c = &P->col[i];
-        const char *s[2] = {c->set[0], c->set[1]};
+        const char *s[DIAG_MAX_SET + 1];
+        for (int j = 0; j < c->nset; j++)
+            s[j] = c->set[j];
         td_error e;
         td_error_clear(&e);
         c->ok = evaluate_memo(P->ev, s, (size_t)c->nset, 1, memo, c->J, NULL, NULL, &e) == TD_OK;
@@ -541,8 +588,10 @@ static td_status fit_candidate(const calfit_case *cc, const struct cfg *origins,
     calfit_case *fc = fit_case(cc, n, 0);
     if (!fc)
         return td_fail(err, TD_ERR_NOMEM, "out of memory");
-    const char *sets[1] = {c->set};
-    const calfit_options fo = {.jobs = o->jobs, .sets = sets, .nsets = c->set[0] ? 1 : 0,
+    const char *sets[DIAG_MAX_SET];
+    for (int j = 0; j < c->nset; j++)
+        sets[j] = c->set[j];
+    const calfit_options fo = {.jobs = o->jobs, .sets = sets, .nsets = (size_t)c->nset,
                                .extra = ex, .nextra = (size_t)n, .without_case_params = 1,
                                .interrupt = o->interrupt};
     td_status st = calfit_create(fc, origins, m, &fo, &c->fit, err);
@@ -764,6 +813,24 @@ static void signature(const cmp *cm, const cmp_result *b, char *buf, size_t n)
 #undef ADD
 }
 
+/* chi^2 of the sets (complete: base values included) with every job started from the base
+ * point's kept state, so that two such numbers differ by the parameters, not by their paths. */
+static td_status fresh_chi2(const evaluator *ev0, const char *const *sets, size_t n, int jobs,
+                            double *chi2, td_error *err)
+{
+    evaluator ev = *ev0;
+    ev.nbase = 0;
+    cmp_memo *memo = NULL;
+    if (ev.base_memo && cmp_memo_create(ev.cm, ev.base_memo, 0, &memo, err) != TD_OK)
+        return err->code;
+    double *tmp = malloc((ev.m ? ev.m : 1) * sizeof *tmp);
+    td_status st = tmp ? evaluate_memo(&ev, sets, n, jobs, memo, tmp, chi2, NULL, err)
+                       : td_fail(err, TD_ERR_NOMEM, "out of memory");
+    free(tmp);
+    cmp_memo_free(memo);
+    return st;
+}
+
 /* ---------------------------------------------------------------- probes */
 
 /* The fitted point of candidate c as sets (its switch, its and the base's values). */
@@ -771,8 +838,8 @@ static size_t fitted_sets(const diag_candidate *c, char (*buf)[SET_MAX], size_t 
 {
     size_t n = 0;
     const calib_result *cr = calfit_result(c->fit);
-    if (c->set[0] && n < max)
-        snprintf(buf[n++], SET_MAX, "%s", c->set);
+    for (int j = 0; j < c->nset && n < max; j++)
+        snprintf(buf[n++], SET_MAX, "%s", c->set[j]);
     for (size_t j = 0; j < calfit_count(c->fit) && n < max; j++)
         set_text(buf[n++], SET_MAX, calfit_param(c->fit, j)->name, cr->x[j]);
     return n;
@@ -887,13 +954,30 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
         o.candidates = DIAG_CAND_ALL;
     r->level = o.level;
     const double t0 = now_s();
+    calfit_case *sel = NULL; /* the case with only the measurements asked for */
+    if (o.measurements) {
+        sel = malloc(sizeof *sel);
+        if (!sel)
+            return td_fail(err, TD_ERR_NOMEM, "out of memory");
+        memcpy(sel, cc, sizeof *sel);
+        td_status ss = calfit_select_measurements(&cc->mc, o.measurements, "--measurements",
+                                                  &sel->mc, err);
+        if (!ss && meas_count(&sel->mc) == 0)
+            ss = td_fail(err, TD_ERR_INPUT, "--measurements: no measurement left");
+        if (ss) {
+            free(sel);
+            return ss;
+        }
+        cc = sel;
+    }
     r->cand = calloc(DIAG_MAX_CAND, sizeof *r->cand);
-    if (!r->cand)
-        return td_fail(err, TD_ERR_NOMEM, "out of memory");
     cmp *cm = NULL;
-    td_status st = cmp_create(&cc->mc, origins, m, &cm, err);
-    if (st)
+    td_status st = r->cand ? cmp_create(&cc->mc, origins, m, &cm, err)
+                           : td_fail(err, TD_ERR_NOMEM, "out of memory");
+    if (st) {
+        free(sel);
         return st;
+    }
     evaluator ev = {.cm = cm, .interrupt = o.interrupt};
     double *r0 = NULL;
     column *cols = NULL;
@@ -962,9 +1046,10 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
     if (o.candidates & DIAG_CAND_EFFECTS) {
         effect_list l;
         effect_model_list(&l);
-        add_effects(&l, DIAG_EFFECT, &o, r);
+        const int ncyl = cc->mc.sc.c.model.engine.n_cyl;
+        add_effects(&l, DIAG_EFFECT, ncyl, &o, r);
         fxlib_measurement_list(&l);
-        add_effects(&l, DIAG_MEAS_EFFECT, &o, r);
+        add_effects(&l, DIAG_MEAS_EFFECT, ncyl, &o, r);
     }
     if (o.candidates & DIAG_CAND_PARAMS)
         add_params(cc, &o, r);
@@ -1004,8 +1089,8 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
                     if (d->off[j] + h > d->upper[j])
                         h = -h;
                     cl->h = h;
-                    if (d->set[0])
-                        snprintf(cl->set[cl->nset++], SET_MAX, "%s", d->set);
+                    for (int i = 0; i < d->nset; i++)
+                        snprintf(cl->set[cl->nset++], SET_MAX, "%s", d->set[i]);
                     set_text(cl->set[cl->nset++], SET_MAX, d->key[j], d->off[j] + h);
                     k++;
                 }
@@ -1116,35 +1201,38 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
             snprintf(d->improved, sizeof d->improved, "its fit failed: %.900s", fe.msg);
         }
     }
-    /* The null model at each fit's base values (the candidate at off): the base fit's budget
-     * may have stopped short of its optimum, and a candidate's fit, moving the base parameters
-     * too, would then be credited with the rest.  The lowest of these and the base fit's chi^2
-     * is the null's (an upper bound on its minimum: the test stays conservative). */
+    /* The test's two chi^2 from runs that start alike.  A fit's own chi^2 comes from its chain
+     * of warm starts (each run from the best point's state so far): the steady state found
+     * depends on the start by the search's tolerance, and the lowest of a fit's evaluations is
+     * biased low by that noise (the optimiser keeps the luckiest).  So every fitted point is
+     * run again with each job started from the base point's state, and so is the null model
+     * at each fit's base values (the candidate at off): the base fit's budget may have stopped
+     * short of its optimum, and a candidate's fit, moving the base parameters too, would
+     * otherwise be credited with the rest.  The lowest of these and the base's chi^2 is the
+     * null's (an upper bound on its minimum: the test stays conservative). */
     r->chi2_null = r->chi2_base;
-    if (r->nbase > 0) {
-        double *tmp = malloc(r->m * sizeof *tmp);
-        for (int c = 0; tmp && c < r->ncand; c++) {
-            const diag_candidate *d = &r->cand[c];
-            if (!d->fitted)
-                continue;
-            evaluator e0 = ev;
-            e0.nbase = 0;
-            char sb[CALIB_MAX_PARAMS][SET_MAX];
-            const char *sl[CALIB_MAX_PARAMS];
-            const calib_result *cr = calfit_result(d->fit);
-            size_t ns = 0;
-            for (size_t j = (size_t)d->np; j < calfit_count(d->fit); j++) {
-                set_text(sb[ns], SET_MAX, calfit_param(d->fit, j)->name, cr->x[j]);
-                sl[ns] = sb[ns];
-                ns++;
-            }
-            double x2;
-            td_error fe;
-            if (evaluate(&e0, sl, ns, o.jobs, tmp, &x2, NULL, &fe) == TD_OK && x2 < r->chi2_null)
-                r->chi2_null = x2;
-            r->evaluations++;
-        }
-        free(tmp);
+    for (int c = 0; c < r->ncand; c++) {
+        diag_candidate *d = &r->cand[c];
+        if (!d->fitted)
+            continue;
+        char sb[CALIB_MAX_PARAMS + DIAG_MAX_SET][SET_MAX];
+        const char *sl[CALIB_MAX_PARAMS + DIAG_MAX_SET];
+        const size_t na = fitted_sets(d, sb, CALIB_MAX_PARAMS + DIAG_MAX_SET);
+        for (size_t j = 0; j < na; j++)
+            sl[j] = sb[j];
+        double x2;
+        td_error fe;
+        if (fresh_chi2(&ev, sl, na, o.jobs, &x2, &fe) == TD_OK)
+            d->chi2_after = x2;
+        r->evaluations++;
+        if (r->nbase == 0)
+            continue;
+        /* the null at its base values: the sets after the candidate's own */
+        const size_t skip = (size_t)d->nset + (size_t)d->np;
+        if (fresh_chi2(&ev, sl + skip, na - skip, o.jobs, &x2, &fe) == TD_OK &&
+            x2 < r->chi2_null)
+            r->chi2_null = x2;
+        r->evaluations++;
     }
     r->time_fits = now_s() - tf;
     /* the statistics */
@@ -1251,6 +1339,7 @@ done:
     free(r0);
     cmp_memo_free(ev.base_memo);
     cmp_free(cm);
+    free(sel);
     r->time_total = now_s() - t0;
     return st;
 }
@@ -1350,8 +1439,10 @@ td_status diag_write(const diag_result *r, const char *dir, const char *case_pat
         char comment[256];
         snprintf(comment, sizeof comment, "diagnosis: %s switched on and fitted (chi2 %.6g -> "
                  "%.6g)", d->name, r->chi2_base, d->chi2_after);
-        const char *sets[1] = {d->set};
-        st = calout_write_case(path, case_path, sets, d->set[0] ? 1 : 0, d->fit,
+        const char *sets[DIAG_MAX_SET];
+        for (int j = 0; j < d->nset; j++)
+            sets[j] = d->set[j];
+        st = calout_write_case(path, case_path, sets, (size_t)d->nset, d->fit,
                                calfit_result(d->fit)->x, comment, err);
         if (st)
             return st;
