@@ -7,8 +7,10 @@ and of the first candidate's fit, the verdict, the wall time; then tdsim compare
 with_<first>.ini (chi^2/dof after switching it on); and, for each set whose hidden effect ranked
 first, diagnose again with it excluded (--exclude): the verdict must not call another candidate
 significant.  Then the speed targets of the issue: all candidates of the three-trace set of the
-shipped test bed (cases/calibrate_combustion.ini: three fired traces and a motored one of the
-six-cylinder engine's cylinder 1) and of its points set (cases/calibrate_friction.ini).
+shipped test bed (cases/calibrate_combustion.ini --measurements: three fired traces and a motored
+one of the six-cylinder engine's cylinder 1, its four combustion constants refitted) and of its
+points set (cases/calibrate_friction.ini --measurements: the full- and part-load points, its six
+friction constants refitted).
 Not a test: nothing fails on time.  Only the standard library; tdsim must be built.
 
     python3 scripts/bench_diagnose.py [--tdsim build/tdsim] [--sets a,b] [--no-testbed]
@@ -114,16 +116,18 @@ def main():
     if a.no_testbed:
         return
     print("\nspeed (all candidates, --refit, -j 2):")
-    for name, what, target in (("calibrate_combustion", "three fired traces and a motored one", 120),
-                               ("calibrate_friction", "the full- and part-load points", 300)):
+    for name, meas, what, target in (
+            ("calibrate_combustion", "motored full_1500 part_1250 low_1000",
+             "three fired traces and a motored one", 120),
+            ("calibrate_friction", "full_load part_load", "the full- and part-load points", 300)):
         out = os.path.join(W, name)
-        r, verdict, base, secs, so = diagnose(t, "cases/%s.ini" % name, out)
+        r, verdict, base, secs, so = diagnose(t, "cases/%s.ini" % name, out,
+                                              ["--measurements", meas])
         n = re.search(r"diagnosed: ([0-9]+) candidates", so).group(1)
         tm = re.search(r"^time: (.*)$", so, re.M).group(1)
-        print("  %s (%s): %s candidates, %.1f s wall (target %d s); %s" % (
-            name, what, n, secs, target, tm))
+        print("  %s --measurements '%s' (%s): %s candidates, %.1f s wall (target %d s); %s" % (
+            name, meas, what, n, secs, target, tm))
         print("    first: %s (%s); verdict: %s" % (r[0]["candidate"], r[0]["verdict"], verdict))
-
 
 if __name__ == "__main__":
     main()

@@ -31,6 +31,7 @@
 static char dir[64];
 static char root[1024];
 static char out_dir[600];
+static char diag_dir[600];
 
 /* An executable named name on PATH into buf; 0 if there is none. */
 static int find_program(const char *name, char *buf, size_t n)
@@ -130,7 +131,25 @@ static int make_report(void)
     }
     fclose(o);
     fclose(e);
-    return rc == 0 ? 0 : -1;
+    if (rc != 0)
+        return -1;
+    /* the diagnosis of the same case, its page with an overlay per measurement */
+    snprintf(diag_dir, sizeof diag_dir, "%s/diag", dir);
+    o = tmpfile();
+    e = tmpfile();
+    char d1[] = "diagnose", d2[] = "--candidates", d3[] = "effects", d4[] = "--effects",
+         d5[] = "crevice", d6[] = "--top", d7[] = "1";
+    char *dargv[] = {a0, d1, p, d2, d3, d4, d5, d6, d7, a3, diag_dir, a5, NULL};
+    const int drc = cli_main(12, dargv, NULL, o, e);
+    if (drc != 0) {
+        char msg[2048] = "";
+        rewind(e);
+        msg[fread(msg, 1, sizeof msg - 1, e)] = '\0';
+        fprintf(stderr, "tdsim diagnose failed (%d): %s\n", drc, msg);
+    }
+    fclose(o);
+    fclose(e);
+    return drc == 0 ? 0 : -1;
 }
 
 static int setup(void **state)
@@ -235,9 +254,11 @@ static int browser(const char *exe, char *const *args, const char *out_path)
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-static void test_page_in_browser(void **state)
+/* The page dir/report.html in chromium: every one of its nimages images decoded, and the
+ * screenshot not blank: the figures' model-red in it and, with blue, their measured-blue (a
+ * diagnosis's overlays draw the model before in grey, the first candidate in red). */
+static void page_in_browser(const char *page_dir, int nimages, const char *tag, int blue_too)
 {
-    (void)state;
     char exe[1024], gp[1024];
     if (!find_program("chromium", exe, sizeof exe) &&
         !find_program("chromium-browser", exe, sizeof exe)) {
@@ -251,11 +272,11 @@ static void test_page_in_browser(void **state)
         skip();
     }
     char url[800], shot[700], dom[700], prof1[700], prof2[700], ss[800], pd1[800], pd2[800];
-    snprintf(url, sizeof url, "file://%s/report.html", out_dir); /* out_dir is absolute */
-    snprintf(shot, sizeof shot, "%s/shot.png", dir);
-    snprintf(dom, sizeof dom, "%s/dom.html", dir);
-    snprintf(prof1, sizeof prof1, "%s/profile1", dir);
-    snprintf(prof2, sizeof prof2, "%s/profile2", dir);
+    snprintf(url, sizeof url, "file://%s/report.html", page_dir); /* absolute */
+    snprintf(shot, sizeof shot, "%s/shot_%s.png", dir, tag);
+    snprintf(dom, sizeof dom, "%s/dom_%s.html", dir, tag);
+    snprintf(prof1, sizeof prof1, "%s/profile1_%s", dir, tag);
+    snprintf(prof2, sizeof prof2, "%s/profile2_%s", dir, tag);
     mkdir(prof1, 0700);
     mkdir(prof2, 0700);
     snprintf(ss, sizeof ss, "--screenshot=%s", shot);
@@ -272,8 +293,10 @@ static void test_page_in_browser(void **state)
     /* every image decoded: the page's script appends [images N/M] to the title after load */
     char *d = read_all(dom);
     assert_non_null(d);
-    if (!strstr(d, "[images 2/2]"))
-        fail_msg("the dumped DOM's title does not say that both images loaded: %.300s",
+    char want[64];
+    snprintf(want, sizeof want, "[images %d/%d]", nimages, nimages);
+    if (!strstr(d, want))
+        fail_msg("the dumped DOM's title does not say %s: %.300s", want,
                  strstr(d, "<title>") ? strstr(d, "<title>") : d);
     free(d);
     /* the screenshot is not blank: decode it and look at its pixels */
@@ -295,13 +318,37 @@ static void test_page_in_browser(void **state)
         red += abs(r - 0xd6) < 40 && abs(g - 0x27) < 40 && abs(b - 0x28) < 40;  /* model */
     }
     free(px);
-    print_message("screenshot %ux%u: %.1f %% ink, %zu measured-blue and %zu model-red pixels\n",
+    print_message("%s: screenshot %ux%u: %.1f %% ink, %zu measured-blue and %zu model-red pixels\n", tag,
                   img.width, img.height, 100.0 * ink / n, blue, red);
     /* text, tables and two figures cover far more than 2 % of a page; the figures' two line
      * colours must both be there (an image that did not render has none) */
     assert_true(ink > n / 50);
-    assert_true(blue > 200);
+    assert_true(!blue_too || blue > 200);
     assert_true(red > 200);
+}
+
+static void test_page_in_browser(void **state)
+{
+    (void)state;
+    page_in_browser(out_dir, 2, "compare", 1);
+}
+
+/* tdsim diagnose's page: self-contained and escaped like the comparison's, an overlay per
+ * measurement (the motored trace and the points), in the browser too. */
+static void test_diagnosis_page(void **state)
+{
+    (void)state;
+    char p[700];
+    snprintf(p, sizeof p, "%s/report.html", diag_dir);
+    char *s = read_all(p);
+    assert_non_null(s);
+    assert_null(strstr(s, "src=\"http"));
+    assert_null(strstr(s, "<link"));
+    assert_int_equal(count(s, "src=\"data:image/png;base64,"), 2);
+    assert_non_null(strstr(s, "-&gt;")); /* the verdict's "chi2/dof a -> b", escaped */
+    assert_null(strstr(s, " -> "));
+    free(s);
+    page_in_browser(diag_dir, 2, "diagnose", 0);
 }
 
 int main(void)
@@ -309,6 +356,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_page_is_self_contained),
         cmocka_unit_test(test_page_in_browser),
+        cmocka_unit_test(test_diagnosis_page),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -12,8 +12,11 @@
 #include "tdsim/cmpout.h"
 #include "tdsim/effect.h"
 #include "tdsim/fxlib.h"
+#include "tdsim/html.h"
 #include "tdsim/param.h"
+#include "tdsim/plot.h"
 #include "tdsim/report.h"
+#include "tdsim/text.h"
 #include "tdsim/units.h"
 
 #define SET_MAX (CALIB_NAME_MAX + 48)
@@ -1384,6 +1387,78 @@ static int improves(const diag_candidate *d)
     return d->fitted && d->delta_chi2 > 0;
 }
 
+/* The overlays: for each measurement, the model before and with each of the top three fitted
+ * candidates in one figure (overlay_NAME.png), from the comparisons' residuals_NAME.csv in
+ * before/ and with_NAME/: a trace's pressure against the angle over the measured one, and below
+ * it (every kind) the residuals in sigma units, (model - measured) / sigma, value by value. */
+static td_status draw_overlays(const diag_result *r, const char *dir, char (*png)[160],
+                               int *npng, td_error *err)
+{
+    static const char *const colour[3] = {"#d62728", "#2ca02c", "#ff7f0e"};
+    text_buf b = {0};
+    const char *pngs[MEAS_MAX + 1];
+    char qt[600], qa[400], qb[400];
+    *npng = 0;
+    text_printf(&b, "# tdsim diagnose: before and after in one figure per measurement; rerun "
+                    "with  gnuplot overlays.gp\nset datafile separator ','\nset grid lc rgb "
+                    "'#c4c4c4'\nset key outside right top\nset terminal pngcairo size 1600,1000 "
+                    "font 'Sans,12' noenhanced\n");
+    for (int i = 0; i < r->before.nmeas && *npng < MEAS_MAX; i++) {
+        const char *name = r->before.m[i].name;
+        const int trace = r->before.m[i].kind == MEAS_TRACE;
+        char t[300], f[300];
+        snprintf(png[*npng], 160, "overlay_%s.png", name);
+        pngs[*npng] = png[*npng];
+        snprintf(t, sizeof t, "%s: measured, the model before and with the top candidates", name);
+        text_printf(&b, "\nset output %s\nset multiplot layout %d,1 title %s\n",
+                    plot_quote(png[*npng], qa, sizeof qa), trace ? 2 : 1,
+                    plot_quote(t, qt, sizeof qt));
+        snprintf(f, sizeof f, "before/residuals_%s.csv", name);
+        plot_quote(f, qb, sizeof qb);
+        if (trace) {
+            text_printf(&b, "set xlabel 'crank angle (deg)'\nset ylabel 'cylinder pressure "
+                            "(bar)'\nset xrange [-150:150]\nplot %s u 'x':'measured' w p pt 7 ps 0.6 lc rgb '#1f77b4' "
+                            "t 'measured', '' u 'x':'model' smooth unique w l lw 2 lc rgb '#555555' t 'before'",
+                        qb);
+            for (int c = 0; c < r->ncand && c < 3; c++) {
+                if (!r->cand[c].have_after)
+                    continue;
+                snprintf(f, sizeof f, "with_%s/residuals_%s.csv", r->cand[c].name, name);
+                snprintf(t, sizeof t, "with %s", r->cand[c].name);
+                text_printf(&b, ", %s u 'x':'model' smooth unique w l lw 1.5 lc rgb '%s' t %s",
+                            plot_quote(f, qa, sizeof qa), colour[c], plot_quote(t, qt, sizeof qt));
+            }
+            text_printf(&b, "\n");
+        }
+        /* a trace's residuals against the angle, the others value by value */
+        const char *x = trace ? "'x'" : "($0)";
+        text_printf(&b, "set xlabel %s\nset ylabel '(model - measured) / sigma'\nplot %s u "
+                        "%s:(column('residual')/column('sigma')) w p pt 7 ps 0.4 lc rgb "
+                        "'#555555' t 'before'",
+                    trace ? "'crank angle (deg)'" : "'value (the order of residuals_NAME.csv)'",
+                    qb, x);
+        for (int c = 0; c < r->ncand && c < 3; c++) {
+            if (!r->cand[c].have_after)
+                continue;
+            snprintf(f, sizeof f, "with_%s/residuals_%s.csv", r->cand[c].name, name);
+            snprintf(t, sizeof t, "with %s", r->cand[c].name);
+            text_printf(&b, ", %s u %s:(column('residual')/column('sigma')) w p pt 7 ps 0.4 "
+                            "lc rgb '%s' t %s",
+                        plot_quote(f, qa, sizeof qa), x, colour[c], plot_quote(t, qt, sizeof qt));
+        }
+        text_printf(&b, "\nunset multiplot\nset autoscale x\n");
+        (*npng)++;
+    }
+    pngs[*npng] = NULL;
+    if (b.oom) {
+        text_buf_free(&b);
+        return td_fail(err, TD_ERR_NOMEM, "out of memory");
+    }
+    const td_status st = plot_script(dir, "overlays.gp", b.s, pngs, err);
+    text_buf_free(&b);
+    return st;
+}
+
 td_status diag_write(const diag_result *r, const char *dir, const char *case_path,
                      const char *title, int plots, td_error *err)
 {
@@ -1391,10 +1466,12 @@ td_status diag_write(const diag_result *r, const char *dir, const char *case_pat
     if (st)
         return st;
     char path[1400];
-    snprintf(path, sizeof path, "%s/diagnosis.csv", dir);
-    FILE *f = fopen(path, "w");
-    if (!f)
-        return td_fail(err, TD_ERR_IO, "%s: cannot write", path);
+    /* every file through its temporary one: an interrupted run leaves no half-written file */
+    csv_writer w;
+    st = csv_writer_open_in(&w, dir, "diagnosis.csv", err);
+    if (st)
+        return st;
+    FILE *f = w.f;
     fprintf(f, "rank,candidate,kind,params,chi2_before,chi2_after,delta_aic,p_value,"
                "explained_pct,improved_where,verdict,delta_chi2,delta_bic,p_raw,"
                "screen_delta_chi2,fitted_values\n");
@@ -1428,8 +1505,9 @@ td_status diag_write(const diag_result *r, const char *dir, const char *case_pat
         csv_text(f, vals);
         fputc('\n', f);
     }
-    if (fclose(f) != 0)
-        return td_fail(err, TD_ERR_IO, "%s: write failed", path);
+    st = csv_writer_commit(&w, err);
+    if (st)
+        return st;
     /* with_<candidate>.ini */
     for (int c = 0; c < r->ncand; c++) {
         const diag_candidate *d = &r->cand[c];
@@ -1472,52 +1550,91 @@ td_status diag_write(const diag_result *r, const char *dir, const char *case_pat
         if (st)
             return st;
     }
-    /* report.html */
-    snprintf(path, sizeof path, "%s/report.html", dir);
-    f = fopen(path, "w");
-    if (!f)
-        return td_fail(err, TD_ERR_IO, "%s: cannot write", path);
-    fprintf(f, "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>diagnosis: %s"
-               "</title><style>body{font-family:sans-serif;max-width:72em}td,th{padding:2px 8px;"
-               "text-align:left}img{max-width:48%%}</style></head><body>\n<h1>diagnosis: %s</h1>\n"
-               "<p>%s</p>\n", title, title, r->verdict);
-    if (r->separate[0])
-        fprintf(f, "<p>%s</p>\n", r->separate);
-    if (r->signature[0])
-        fprintf(f, "<p>residual signature: %s</p>\n", r->signature);
-    fprintf(f, "<table><tr><th>rank</th><th>candidate</th><th>kind</th><th>chi2 after</th>"
-               "<th>&Delta;AIC</th><th>p</th><th>verdict</th><th>improved where</th></tr>\n");
-    for (int c = 0; c < r->ncand; c++) {
-        const diag_candidate *d = &r->cand[c];
-        fprintf(f, "<tr><td>%d</td><td>%s</td><td>%s</td><td>%.6g</td><td>%.4g</td><td>%.3g</td>"
-                   "<td>%s</td><td>%s</td></tr>\n", c + 1, d->name, diag_kind_name(d->kind),
-                d->chi2_after, d->delta_aic, d->p_value, diag_verdict_name(d->verdict),
-                d->improved);
-    }
-    fprintf(f, "</table>\n<h2>before and after</h2>\n<p>Each comparison's own report: "
-               "<a href=\"before/report.html\">before</a>");
-    for (int c = 0; c < r->ncand && c < 3; c++)
-        if (r->cand[c].have_after)
-            fprintf(f, ", <a href=\"with_%s/report.html\">with %s</a>", r->cand[c].name,
-                    r->cand[c].name);
-    fprintf(f, ".</p>\n");
+    /* the overlays (a figure that fails is said on the page; the files stand) */
+    char png[MEAS_MAX][160], plot_error[TD_ERROR_MSG_MAX] = "";
+    int npng = 0;
     if (plots && cm) {
-        for (int i = 0; i < r->before.nmeas; i++) {
-            char fig[128];
-            cmpout_figure(&r->before, i, fig, sizeof fig);
-            if (!fig[0])
-                continue;
-            fprintf(f, "<h3>%s</h3>\n<p><img src=\"before/%s\" alt=\"before\">", r->before.m[i].name,
-                    fig);
-            for (int c = 0; c < r->ncand && c < 3; c++)
-                if (r->cand[c].have_after)
-                    fprintf(f, "<img src=\"with_%s/%s\" alt=\"with %s\">", r->cand[c].name, fig,
-                            r->cand[c].name);
-            fprintf(f, "</p>\n");
+        td_error pe;
+        td_error_clear(&pe);
+        if (draw_overlays(r, dir, png, &npng, &pe) != TD_OK) {
+            snprintf(plot_error, sizeof plot_error, "%s", pe.msg);
+            npng = 0;
         }
     }
-    fprintf(f, "</body></html>\n");
-    if (fclose(f) != 0)
-        return td_fail(err, TD_ERR_IO, "%s: write failed", path);
-    return TD_OK;
+    /* report.html: self-contained (the overlays embedded), its text escaped */
+    text_buf h = {0};
+    html_head(&h, "diagnose", title);
+    text_printf(&h, "<h1>diagnosis: ");
+    html_esc(&h, title);
+    text_printf(&h, "</h1>\n<p>");
+    html_esc(&h, r->verdict);
+    text_printf(&h, "</p>\n");
+    if (r->separate[0]) {
+        text_printf(&h, "<p>");
+        html_esc(&h, r->separate);
+        text_printf(&h, "</p>\n");
+    }
+    if (r->signature[0]) {
+        text_printf(&h, "<p>residual signature: ");
+        html_esc(&h, r->signature);
+        text_printf(&h, "</p>\n");
+    }
+    text_printf(&h, "<table><tr><th>rank</th><th>candidate</th><th>kind</th><th>&chi;&sup2; "
+                    "after</th><th>&Delta;AIC</th><th>p</th><th>verdict</th><th>improved "
+                    "where</th></tr>\n");
+    for (int c = 0; c < r->ncand; c++) {
+        const diag_candidate *d = &r->cand[c];
+        text_printf(&h, "<tr><td>%d</td><td>", c + 1);
+        html_esc(&h, d->name);
+        text_printf(&h, "</td><td>%s</td>", diag_kind_name(d->kind));
+        const double v[3] = {d->chi2_after, d->delta_aic, d->p_value};
+        for (int k = 0; k < 3; k++) /* a candidate not fitted has none of them */
+            if (isnan(v[k]))
+                text_printf(&h, "<td></td>");
+            else
+                text_printf(&h, "<td class=\"n\">%.*g</td>", k == 0 ? 6 : k == 1 ? 4 : 3, v[k]);
+        text_printf(&h, "<td>%s</td><td>", diag_verdict_name(d->verdict));
+        html_esc(&h, d->improved);
+        text_printf(&h, "</td></tr>\n");
+    }
+    text_printf(&h, "</table>\n<h2>before and after</h2>\n<p>Each figure: the measurement, the "
+                    "model before the diagnosis (grey) and with each of the top candidates "
+                    "switched on and fitted (colours); below, the residuals in sigma units. "
+                    "<span id=\"images\"></span> Each comparison's own page: before/report.html"
+                    );
+    for (int c = 0; c < r->ncand && c < 3; c++)
+        if (r->cand[c].have_after) {
+            text_printf(&h, ", with_");
+            html_esc(&h, r->cand[c].name);
+            text_printf(&h, "/report.html");
+        }
+    text_printf(&h, ".</p>\n");
+    for (int i = 0; i < npng; i++) {
+        char alt[300];
+        snprintf(alt, sizeof alt, "%s: before and after", r->before.m[i].name);
+        text_printf(&h, "<h3>");
+        html_esc(&h, r->before.m[i].name);
+        text_printf(&h, "</h3>\n");
+        html_image(&h, dir, png[i], alt);
+    }
+    if (plot_error[0]) {
+        text_printf(&h, "<p class=\"note\">The figures could not be drawn: ");
+        html_esc(&h, plot_error);
+        text_printf(&h, "</p>\n");
+    } else if (!plots) {
+        text_printf(&h, "<p class=\"note\">No figures: plots were not asked for "
+                        "(--no-plots).</p>\n");
+    }
+    text_printf(&h, "<p class=\"note\">Written by tdsim diagnose. The numbers are in "
+                    "diagnosis.csv beside this page.</p>\n</body></html>\n");
+    if (h.oom) {
+        text_buf_free(&h);
+        return td_fail(err, TD_ERR_NOMEM, "out of memory writing the report page");
+    }
+    char page[1400];
+    st = text_join_path(page, sizeof page, dir, "report.html", err);
+    if (!st)
+        st = csv_write_text_atomic(page, h.s, err);
+    text_buf_free(&h);
+    return st;
 }

@@ -17,8 +17,7 @@
 #define IMAGE_MAX (64u << 20) /* a figure larger than this is not embedded */
 #define HEADLINE_ROWS 15      /* entries in the headline table; the rest folded below it */
 
-/* Text with &, <, >, " and ' escaped, control characters dropped. */
-static void esc(text_buf *b, const char *t)
+void html_esc(text_buf *b, const char *t)
 {
     for (const unsigned char *p = (const unsigned char *)(t ? t : ""); *p; p++) {
         switch (*p) {
@@ -64,8 +63,7 @@ size_t html_base64(const unsigned char *in, size_t n, char *o)
     return k;
 }
 
-/* The figure dir/name as an <img> with a data: URI; nothing if the file is missing. */
-static void image(text_buf *b, const char *dir, const char *name, const char *alt)
+void html_image(text_buf *b, const char *dir, const char *name, const char *alt)
 {
     char path[1400];
     if (text_join_path(path, sizeof path, dir, name, NULL))
@@ -85,7 +83,7 @@ static void image(text_buf *b, const char *dir, const char *name, const char *al
         text_reserve(b, 4 * (n / 3 + 1) + 256);
         if (!b->oom) {
             text_printf(b, "<p><img alt=\"");
-            esc(b, alt);
+            html_esc(b, alt);
             text_printf(b, "\" src=\"data:image/png;base64,");
             text_reserve(b, 4 * (n / 3 + 1) + 1);
             if (!b->oom)
@@ -105,13 +103,13 @@ static void entry_row(text_buf *b, const cmp *c, const cmp_result *r, const cmp_
     if (rank > 0)
         text_printf(b, "<td class=\"n\">%d</td>", rank);
     text_printf(b, "<td><a href=\"#m-");
-    esc(b, r->m[e->meas].name);
+    html_esc(b, r->m[e->meas].name);
     text_printf(b, "\">");
-    esc(b, r->m[e->meas].name);
+    html_esc(b, r->m[e->meas].name);
     text_printf(b, "</a></td><td>");
-    esc(b, e->channel);
+    html_esc(b, e->channel);
     text_printf(b, "</td><td>");
-    esc(b, e->window);
+    html_esc(b, e->window);
     text_printf(b, "</td>");
     if (rank > 0)
         num(b, e->share_pct, 3);
@@ -121,18 +119,18 @@ static void entry_row(text_buf *b, const cmp *c, const cmp_result *r, const cmp_
     num(b, e->nrmse_pct, 3);
     num(b, e->max_abs_error, 4);
     text_printf(b, "<td>");
-    esc(b, e->at_text);
+    html_esc(b, e->at_text);
     text_printf(b, "</td>");
     num(b, e->chi2_dof, 4);
     text_printf(b, "</tr>\n");
     (void)c;
 }
 
-static void head(text_buf *b, const html_info *info)
+void html_head(text_buf *b, const char *command, const char *title)
 {
     text_printf(b, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>tdsim "
-           "compare: ");
-    esc(b, info->title);
+           "%s: ", command);
+    html_esc(b, title);
     text_printf(b, "</title>\n<style>\n"
            "body{font-family:sans-serif;margin:1.5em auto;max-width:1650px;color:#222;"
            "background:#fff}\n"
@@ -162,11 +160,11 @@ static const char *const entry_tail =
 static void headline(text_buf *b, const cmp *c, const cmp_result *r, const html_info *info)
 {
     text_printf(b, "<h1>Where the model fails: ");
-    esc(b, info->title);
+    html_esc(b, info->title);
     text_printf(b, "</h1>\n");
     if (info->description && info->description[0]) {
         text_printf(b, "<p>");
-        esc(b, info->description);
+        html_esc(b, info->description);
         text_printf(b, "</p>\n");
     }
     text_printf(b, "<p>%d measurement%s, %d model run%s, %zu compared values", r->nmeas,
@@ -179,7 +177,7 @@ static void headline(text_buf *b, const cmp *c, const cmp_result *r, const html_
     text_printf(b, ". <span id=\"images\" class=\"note\"></span></p>\n");
     if (info->plot_error && info->plot_error[0]) {
         text_printf(b, "<p class=\"note\">No figures: ");
-        esc(b, info->plot_error);
+        html_esc(b, info->plot_error);
         text_printf(b, "</p>\n");
     }
     text_printf(b, "<h2>Where it fails</h2>\n<p class=\"note\">Each channel and window of each "
@@ -205,15 +203,15 @@ static void section(text_buf *b, const char *dir, const cmp *c, const cmp_result
     const meas_data *d = cmp_data(c, i);
     const meas_params *p = cmp_params(c, i);
     text_printf(b, "<h2 id=\"m-");
-    esc(b, r->m[i].name);
+    html_esc(b, r->m[i].name);
     text_printf(b, "\">");
-    esc(b, r->m[i].name);
+    html_esc(b, r->m[i].name);
     text_printf(b, " <small>(%s, ", kind_names[r->m[i].kind]);
-    esc(b, d->file);
+    html_esc(b, d->file);
     text_printf(b, ")</small></h2>\n");
     if (p->description[0]) {
         text_printf(b, "<p>");
-        esc(b, p->description);
+        html_esc(b, p->description);
         text_printf(b, "</p>\n");
     }
     if (r->m[i].kind == MEAS_TRACE) {
@@ -229,7 +227,7 @@ static void section(text_buf *b, const char *dir, const cmp *c, const cmp_result
     }
     char fig[CMPOUT_NAME_MAX];
     cmpout_figure(r, i, fig, sizeof fig);
-    image(b, dir, fig, fig);
+    html_image(b, dir, fig, fig);
     text_printf(b, "<table><tr>%s%s", entry_head, entry_tail);
     for (size_t k = 0; k < r->nent; k++)
         if (r->ent[k].meas == i)
@@ -241,7 +239,7 @@ static void section(text_buf *b, const char *dir, const cmp *c, const cmp_result
         if (f->meas != i)
             continue;
         text_printf(b, "<tr><td>");
-        esc(b, f->name);
+        html_esc(b, f->name);
         text_printf(b, "</td>");
         num(b, f->measured, 6);
         num(b, f->model, 6);
@@ -255,7 +253,7 @@ td_status html_report(const char *path, const char *dir, const cmp *c, const cmp
                       const html_info *info, td_error *err)
 {
     text_buf b = {0};
-    head(&b, info);
+    html_head(&b, "compare", info->title);
     headline(&b, c, r, info);
     for (int i = 0; i < r->nmeas; i++)
         section(&b, dir, c, r, i);
