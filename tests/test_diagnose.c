@@ -412,6 +412,64 @@ static void test_one_cylinder(void **state)
     assert_contains(r.err, "'nope' is not a measurement of the case");
 }
 
+/* The residual signature of points: six dynamometer points the model made itself, their
+ * exhaust temperature then read high by an error that grows linearly with the speed (0 K at
+ * 1000 rpm, 38.5 K at 1500 rpm: a thermocouple's radiation error, say — nothing in the library),
+ * the rack chosen uncorrelated with the speed.  Diagnosed against crevice only (it cannot move
+ * the exhaust temperature without moving the imep and pmax the points also hold): no candidate
+ * explains it, and the signature names where (the points' T_em_K) and what it grows with
+ * (speed). */
+static void test_points_signature(void **state)
+{
+    (void)state;
+    char d[128], path[256], pts[256], cwd[200];
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    snprintf(d, sizeof d, "%s/signature", tmp);
+    assert_int_equal(mkdir(d, 0755), 0);
+    static const double rpm[6] = {1000, 1100, 1200, 1300, 1400, 1500};
+    static const double rack[6] = {9.85, 7.35, 10.95, 8.15, 10.45, 7.65};
+    static const char *const cols[] = {"T_em_K", "imep_bar_cyl1", "pmax_bar_cyl1"};
+    snprintf(pts, sizeof pts, "%s/points.txt", d);
+    FILE *f = fopen(pts, "w");
+    assert_non_null(f);
+    fprintf(f, "speed_rpm\track_mm\tT_em_K\timep_bar_cyl1\tpmax_bar_cyl1\n");
+    for (int p = 0; p < 6; p++) {
+        char o[200], sp[64], rk[64], csv[240], v[3][64];
+        cli_res r;
+        snprintf(o, sizeof o, "%s/truth%d", d, p);
+        snprintf(sp, sizeof sp, "operating.speed_rpm=%g", rpm[p]);
+        snprintf(rk, sizeof rk, "operating.rack_mm=%g", rack[p]);
+        RUN(&r, "steady", "cases/load_step_10_75.ini", "--set", "crank.mode=fixed_speed", "--set",
+            sp, "--set", rk, "--quiet", "--out", o);
+        assert_int_equal(r.rc, 0);
+        snprintf(csv, sizeof csv, "%s/steady.csv", o);
+        for (int c = 0; c < 3; c++)
+            assert_true(csv_cell(csv, 1, cols[c], v[c], sizeof v[c]));
+        fprintf(f, "%g\t%g\t%.3f\t%s\t%s\n", rpm[p], rack[p],
+                atof(v[0]) + 38.5 * (rpm[p] - 1000) / 500, v[1], v[2]);
+    }
+    fclose(f);
+    snprintf(path, sizeof path, "%s/case.ini", d);
+    f = fopen(path, "w");
+    assert_non_null(f);
+    fprintf(f, "include = %s/cases/load_step_10_75.ini\n[case]\nname = signature\n"
+               "[measurement.pts]\nfile = points.txt\nkind = points\ninputs = speed_rpm, rack_mm\n"
+               "sigma.T_em_K = 5\nsigma.imep_bar_cyl1 = 0.08\nsigma.pmax_bar_cyl1 = 0.8\n", cwd);
+    fclose(f);
+    char o[200];
+    snprintf(o, sizeof o, "%s/out", d);
+    cli_res r;
+    RUN(&r, "diagnose", path, "--candidates", "effects", "--effects", "crevice", "--top", "1",
+        "-j", "2", "--no-plots", "--quiet", "--out", o);
+    if (r.rc != 0)
+        print_message("%s\n%s\n", r.out, r.err);
+    assert_int_equal(r.rc, 0);
+    print_message("%s", strstr(r.out, "verdict:") ? strstr(r.out, "verdict:") : r.out);
+    assert_contains(r.out, "verdict: no candidate explains the error");
+    assert_contains(r.out, "residual signature: the error sits in pts T_em_K points");
+    assert_contains(r.out, "the error grows with speed");
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -435,6 +493,7 @@ int main(void)
         cmocka_unit_test(test_excluded),
         cmocka_unit_test(test_false_alarms),
         cmocka_unit_test(test_one_cylinder),
+        cmocka_unit_test(test_points_signature),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -61,8 +61,9 @@
  * Signature (when nothing is significant but the base is not noise-like): where the error sits
  * (the entries' chi^2 shares by window, channel, measurement, cylinder; the closed part of the
  * cycle or the gas exchange) and what it grows with (the correlation of the residual / sigma
- * with the measured pressure of a trace, with the inputs and measured speed, load, pressure,
- * temperature and mass flow of a points row), in words.
+ * with the measured pressure of a trace; for each channel of points that carries >= 10 % of
+ * the error, of its residuals row by row with the inputs and measured speed, load, pressure,
+ * temperature and mass flow of the rows, named when Fisher's z gives p < 0.01), in words.
  *
  * Library code: nothing printed.  Determinism: the same for the same case and thread count.
  */

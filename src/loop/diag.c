@@ -781,34 +781,51 @@ static void signature(const cmp *cm, const cmp_result *b, char *buf, size_t n)
                                          {"T_im_K", "temperature"},
                                          {"T_em_K", "temperature"},
                                          {"air_flow_kg_s", "mass flow"}};
-    double best = 0;
-    const char *bname = NULL;
-    double bsign = 0;
-    for (size_t c = 0; c < sizeof cov / sizeof cov[0]; c++) {
-        size_t np = 0;
-        for (size_t i = 0; i < b->nres; i++) {
-            const cmp_residual *e = &b->res[i];
-            if (!(e->sigma > 0))
+    /* per channel that carries the error (a points entry of >= 10 % of it, the first three):
+     * its residuals in sigma units row by row against each covariate; a correlation counts when
+     * Fisher's z (atanh r sqrt(n - 3), Fisher 1915) says p < 0.01 two-sided, |z| > 2.576, and
+     * the strongest is named.  "Grows" means the error's size grows: r times the sign of the
+     * channel's mean residual. */
+    double best = 0, bsign = 0;
+    const char *bname = NULL, *bchan = NULL;
+    int seen = 0;
+    for (size_t k = 0; k < b->nrank && seen < 3; k++) {
+        const int ei = b->rank[k];
+        const cmp_entry *e = &b->ent[ei];
+        if (strcmp(e->window, "points") != 0 || e->share_pct < 10)
+            continue;
+        seen++;
+        for (size_t c = 0; c < sizeof cov / sizeof cov[0]; c++) {
+            size_t np = 0;
+            double mean = 0;
+            for (size_t i = 0; i < b->nres; i++) {
+                const cmp_residual *q = &b->res[i];
+                if (q->entry != ei || !(q->sigma > 0))
+                    continue;
+                const double v = row_value(cmp_data(cm, q->meas), q->item, cov[c][0]);
+                if (isnan(v))
+                    continue;
+                x[np] = v;
+                y[np] = q->value / q->sigma;
+                mean += y[np];
+                np++;
+            }
+            const double rho = pearson(x, y, np);
+            if (isnan(rho) || np < 4)
                 continue;
-            const meas_data *d = cmp_data(cm, e->meas);
-            if (d->kind != MEAS_POINTS)
-                continue;
-            const double v = row_value(d, e->item, cov[c][0]);
-            if (isnan(v))
-                continue;
-            x[np] = v;
-            y[np] = fabs(e->value / e->sigma);
-            np++;
-        }
-        const double rho = pearson(x, y, np);
-        if (!isnan(rho) && fabs(rho) > best && fabs(rho) * sqrt((double)np) > 3) {
-            best = fabs(rho);
-            bname = cov[c][1];
-            bsign = rho;
+            const double z = fabs(rho) < 1 - 1e-12 ? fabs(atanh(rho)) * sqrt((double)np - 3)
+                                                   : INFINITY;
+            if (z > 2.576 && fabs(rho) > best) {
+                best = fabs(rho);
+                bname = cov[c][1];
+                bchan = e->channel;
+                bsign = mean >= 0 ? rho : -rho;
+            }
         }
     }
     if (bname)
-        ADD("; the error %s with %s (r = %.2f)", bsign > 0 ? "grows" : "falls", bname, bsign);
+        ADD("; the error %s with %s (%s: r = %.2f)", bsign > 0 ? "grows" : "falls", bname, bchan,
+            bsign);
     else if (!said && nt <= 10)
         ADD("; it grows with none of speed, load, pressure, temperature, mass flow clearly");
     free(x);
