@@ -216,6 +216,23 @@ static int model_section_name(const char *s)
     return 1;
 }
 
+/* One two-sided parameter candidate (its off value the case's). */
+static void add_param(diag_result *r, const char *key, double v, double lo, double hi)
+{
+    if (r->ncand >= DIAG_MAX_CAND || !(lo < hi) || v < lo || v > hi)
+        return;
+    diag_candidate *c = &r->cand[r->ncand++];
+    memset(c, 0, sizeof *c);
+    snprintf(c->name, sizeof c->name, "%s", key);
+    c->kind = DIAG_PARAM;
+    c->np = 1;
+    snprintf(c->key[0], DIAG_NAME, "%s", key);
+    c->off[0] = v;
+    c->lower[0] = lo;
+    c->upper[0] = hi;
+    c->one_sided[0] = v <= lo || v >= hi;
+}
+
 static void add_params(const calfit_case *cc, const diag_options *o, diag_result *r)
 {
     param_registry reg = {.n = 0};
@@ -252,19 +269,62 @@ static void add_params(const calfit_case *cc, const diag_options *o, diag_result
                     hi = v;
                 if (v <= lo)
                     lo = v;
-                if (!(lo < hi) || v < lo || v > hi)
-                    continue;
-                diag_candidate *c = &r->cand[r->ncand++];
-                memset(c, 0, sizeof *c);
-                snprintf(c->name, sizeof c->name, "%s", key);
-                c->kind = DIAG_PARAM;
-                c->np = 1;
-                snprintf(c->key[0], DIAG_NAME, "%s", key);
-                c->off[0] = v;
-                c->lower[0] = lo;
-                c->upper[0] = hi;
-                c->one_sided[0] = v <= lo || v >= hi;
+                add_param(r, key, v, lo, hi);
             }
+        }
+    }
+}
+
+/* The half-span of a measurement effect's first fit parameter (its range about off). */
+static double meas_effect_span(const char *name, double fallback)
+{
+    effect_list l;
+    fxlib_measurement_list(&l);
+    for (int i = 0; i < l.n; i++)
+        if (strcmp(l.fx[i]->name, name) == 0 && l.fx[i]->nfit > 0)
+            return 0.5 * (l.fx[i]->fit[0].upper - l.fx[i]->fit[0].lower);
+    return fallback;
+}
+
+/* The measurement-side constants (the PARAM_FIT keys of [measurement.NAME]) of each trace, when
+ * the case holds several (with one they are the measurement effects tdc_offset and
+ * pressure_offset themselves, which act on every trace): its TDC shift (unless it takes another
+ * trace's, tdc_from, or finds its own, auto), its transducer's offset, and an intake-BDC pegging
+ * pressure given as a number (0.6 .. 1.6 x, as the model's constants); the shift and the offset
+ * over the spans of the measurement effects' fits about the case's values. */
+static void add_meas_params(const calfit_case *cc, const diag_options *o, diag_result *r)
+{
+    const meas_case *mc = &cc->mc;
+    const int n = meas_count(mc);
+    int ntr = 0;
+    for (int i = 0; i < n; i++)
+        ntr += mc->meas[i].kind == MEAS_TRACE;
+    if (ntr < 2)
+        return;
+    const double span_deg = meas_effect_span("tdc_offset", 3);
+    const double span_bar = meas_effect_span("pressure_offset", 1);
+    for (int i = 0; i < n; i++) {
+        const meas_params *m = &mc->meas[i];
+        if (m->kind != MEAS_TRACE)
+            continue;
+        const ptrace_params *p = &m->proc;
+        char key[DIAG_NAME];
+        snprintf(key, sizeof key, "measurement.%s.tdc_shift_deg", m->name);
+        if (!m->tdc_from[0] && isfinite(p->tdc_shift) && !is_base_key(r, key) &&
+            !in_list(o->exclude, key)) {
+            const double v = p->tdc_shift / TD_DEG;
+            add_param(r, key, v, v - span_deg, v + span_deg);
+        }
+        snprintf(key, sizeof key, "measurement.%s.pressure_offset_bar", m->name);
+        if (!is_base_key(r, key) && !in_list(o->exclude, key)) {
+            const double v = p->offset / TD_BAR;
+            add_param(r, key, v, v - span_bar, v + span_bar);
+        }
+        snprintf(key, sizeof key, "measurement.%s.pegging_pressure_bar", m->name);
+        if (p->pegging == PTRACE_PEG_INTAKE_BDC && isfinite(p->peg_pressure) && p->peg_pressure > 0 &&
+            !is_base_key(r, key) && !in_list(o->exclude, key)) {
+            const double v = p->peg_pressure / TD_BAR;
+            add_param(r, key, v, 0.6 * v, 1.6 * v);
         }
     }
 }
@@ -1071,8 +1131,10 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
         fxlib_measurement_list(&l);
         add_effects(&l, DIAG_MEAS_EFFECT, ncyl, &o, r);
     }
-    if (o.candidates & DIAG_CAND_PARAMS)
+    if (o.candidates & DIAG_CAND_PARAMS) {
         add_params(cc, &o, r);
+        add_meas_params(cc, &o, r);
+    }
     if (r->ncand == 0) {
         st = td_fail(err, TD_ERR_INPUT, "no candidate left to test (--effects, --exclude and "
                      "--candidates left none)");
