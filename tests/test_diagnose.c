@@ -470,6 +470,92 @@ static void test_points_signature(void **state)
     assert_contains(r.out, "the error grows with speed");
 }
 
+/* Two candidates the data cannot tell apart, and the measurement that would: the model's own
+ * single-cylinder traces (the none_a set's case) with noise, the fired one read 0.2735 bar
+ * high, diagnosed with the motored trace at weight 0 (--measurements "motored:0 fired").
+ * "Every transducer is offset" (the measurement effect pressure_offset) and "the fired trace's
+ * transducer is offset" (measurement.fired.pressure_offset_bar) then explain the data equally:
+ * the verdict must say they are not distinguishable, and name the motored trace (it is in the
+ * case; counted, the two candidates' residuals differ there by tens of sigma).  Counted, it
+ * does separate them: the fired trace's own offset ranks first, significant, and the verdict
+ * no longer says "not distinguishable". */
+static void test_indistinct(void **state)
+{
+    (void)state;
+    static cli_res r;
+    char out[256], d[256], path[400], cwd[1024];
+    snprintf(out, sizeof out, "%s/indistinct_model", tmp);
+    RUN(&r, "compare", "data/testbed/hidden/none_a/case.ini", "-j", "2", "--no-plots", "--quiet",
+        "--out", out);
+    assert_int_equal(r.rc, 0);
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    snprintf(d, sizeof d, "%s/indistinct", tmp);
+    assert_int_equal(mkdir(d, 0755), 0);
+    const char *meas[2] = {"motored", "fired"};
+    uint64_t s = 7355608;
+    for (int m = 0; m < 2; m++) {
+        char res[320], x[32], v[32];
+        snprintf(res, sizeof res, "%s/residuals_%s.csv", out, meas[m]);
+        snprintf(path, sizeof path, "%s/%s.txt", d, meas[m]);
+        FILE *f = fopen(path, "w");
+        assert_non_null(f);
+        fprintf(f, "crank_angle_deg\tp_bar\n");
+        static double p[1440]; /* the residuals' rows go window by window: by angle here */
+        int n = 0;
+        for (int k = 1; csv_cell(res, k, "x", x, sizeof x); k++, n++) {
+            csv_cell(res, k, "model", v, sizeof v);
+            const int i = (int)lround((atof(x) + 360) * 2);
+            assert_true(i >= 0 && i < 1440);
+            p[i] = atof(v);
+        }
+        assert_int_equal(n, 1440);
+        for (int i = 0; i < 1440; i++) {
+            double u[2];
+            for (int j = 0; j < 2; j++) {
+                s ^= s >> 12;
+                s ^= s << 25;
+                s ^= s >> 27;
+                u[j] = ((s * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
+            }
+            const double z = sqrt(-2 * log(u[0] + 1e-300)) * cos(2 * 3.14159265358979323846 * u[1]);
+            fprintf(f, "%.1f\t%.5f\n", -360 + 0.5 * i, p[i] + (m == 1 ? 0.2735 : 0) + 0.05 * z);
+        }
+        fclose(f);
+    }
+    snprintf(path, sizeof path, "%s/case.ini", d);
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fprintf(f, "include = %s/data/testbed/hidden/none_a/case.ini\n[case]\nname = indistinct\n"
+               "[measurement.motored]\nfile = motored.txt\n"
+               "[measurement.fired]\nfile = fired.txt\n", cwd);
+    fclose(f);
+    char o[300];
+    snprintf(o, sizeof o, "%s/out", d);
+    RUN(&r, "diagnose", path, "--effects", "pressure_offset", "--measurements", "motored:0 fired",
+        "--top", "2", "-j", "2", "--no-plots", "--quiet", "--out", o);
+    if (r.rc != 0)
+        print_message("%s\n%s\n", r.out, r.err);
+    assert_int_equal(r.rc, 0);
+    print_message("%s", strstr(r.out, "verdict:") ? strstr(r.out, "verdict:") : r.out);
+    assert_contains(r.out, "not distinguishable with this data");
+    assert_contains(r.out, "pressure_offset");
+    assert_contains(r.out, "measurement.fired.pressure_offset_bar");
+    assert_contains(r.out, "counting the case's measurements of weight 0 separates");
+    assert_contains(r.out, ": motored ");
+    /* the measurement named, counted */
+    RUN(&r, "diagnose", path, "--effects", "pressure_offset", "--measurements", "motored fired",
+        "--top", "2", "-j", "2", "--no-plots", "--quiet", "--out", o);
+    assert_int_equal(r.rc, 0);
+    print_message("%s", strstr(r.out, "verdict:") ? strstr(r.out, "verdict:") : r.out);
+    assert_null(strstr(r.out, "not distinguishable"));
+    char csv[400], cell[128];
+    snprintf(csv, sizeof csv, "%s/diagnosis.csv", o);
+    assert_true(csv_cell(csv, 1, "candidate", cell, sizeof cell));
+    assert_string_equal(cell, "measurement.fired.pressure_offset_bar");
+    assert_true(csv_cell(csv, 1, "verdict", cell, sizeof cell));
+    assert_string_equal(cell, "significant");
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -494,6 +580,7 @@ int main(void)
         cmocka_unit_test(test_false_alarms),
         cmocka_unit_test(test_one_cylinder),
         cmocka_unit_test(test_points_signature),
+        cmocka_unit_test(test_indistinct),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -23,6 +23,7 @@
 #define NOISE_Z 3.09            /* the 99.9 % normal quantile of the chi^2/dof band */
 #define SCREEN_STEP 0.01        /* forward-difference step, fraction of a parameter's range */
 #define SECANT_STEP 0.2         /* a one-sided parameter's secant, fraction of its range */
+#define PROBE_SIGMA 3.0         /* a probe separates two candidates when they differ by this */
 
 static double now_s(void)
 {
@@ -931,10 +932,20 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
 {
     evaluator ev = *ev0;
     ev.nbase = 0; /* the fitted candidates carry their base values */
-    char probe[3][SET_MAX], what[3][128];
+    char probe[4][SET_MAX], what[4][128];
     int np = 0;
     const td_params *P = &cc->mc.sc.c.model;
     const double rpm = P->op.speed / TD_RPM;
+    /* first the case's own measurements that this diagnosis gives no weight (weight 0, or
+     * NAME:0 in --measurements): counted, one may be the separating measurement already made,
+     * and it is named before any new one */
+    int unweighted = 0;
+    for (int i = 0; i < meas_count(&cc->mc); i++)
+        unweighted |= !(cc->mc.meas[i].weight > 0);
+    if (unweighted) {
+        probe[np][0] = '\0';
+        snprintf(what[np++], 128, "counting the case's measurements of weight 0");
+    }
     if (P->inj.mass > 0) {
         snprintf(probe[np], SET_MAX, "injection.mass_mg=0");
         snprintf(what[np++], 128, "a motored run at the case's point (%.0f rpm)", rpm);
@@ -945,7 +956,8 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
     snprintf(what[np++], 128, "the case at %.0f rpm", 1.25 * rpm);
     char sa[CALIB_MAX_PARAMS + 2][SET_MAX], sb[CALIB_MAX_PARAMS + 2][SET_MAX];
     double bestsep = 0;
-    for (int k = 0; k < np; k++) {
+    for (int k = 0; k < np && !(k > 0 && !probe[0][0] && bestsep >= PROBE_SIGMA); k++) {
+        const int own = !probe[k][0]; /* the weight-0 measurements at the case's point */
         cmp_result ra, rb;
         const char *la[CALIB_MAX_PARAMS + 3], *lb[CALIB_MAX_PARAMS + 3];
         const size_t na = fitted_sets(A, sa, CALIB_MAX_PARAMS + 2);
@@ -956,24 +968,27 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
             lb[i] = sb[i];
         la[na] = probe[k];
         lb[nb] = probe[k];
+        const size_t npa = na + !own, npb = nb + !own;
         double *tmp = malloc(ev.m * sizeof *tmp);
         if (!tmp)
             return bestsep;
         td_error e;
         memset(&ra, 0, sizeof ra);
         memset(&rb, 0, sizeof rb);
-        int ok = evaluate(&ev, la, na + 1, o->jobs, tmp, NULL, &ra, &e) == TD_OK;
-        ok = ok && evaluate(&ev, lb, nb + 1, o->jobs, tmp, NULL, &rb, &e) == TD_OK;
+        int ok = evaluate(&ev, la, npa, o->jobs, tmp, NULL, &ra, &e) == TD_OK;
+        ok = ok && evaluate(&ev, lb, npb, o->jobs, tmp, NULL, &rb, &e) == TD_OK;
         free(tmp);
         if (ok && ra.nres == rb.nres && ra.nent == rb.nent) {
             for (size_t en = 0; en < ra.nent; en++) {
                 const cmp_entry *ent = &ra.ent[en];
-                if (ent->whole)
+                if (ent->whole || (own && cc->mc.meas[ent->meas].weight > 0))
                     continue;
+                /* the residuals' difference: the model's, and a measurement-side candidate's
+                 * change of the processed measurement */
                 double s = 0;
                 for (size_t i = ent->first; i < ent->first + ent->count && i < ra.nres; i++)
                     if (ra.res[i].sigma > 0) {
-                        const double d = (ra.res[i].model - rb.res[i].model) / ra.res[i].sigma;
+                        const double d = (ra.res[i].value - rb.res[i].value) / ra.res[i].sigma;
                         s += d * d;
                     }
                 s = sqrt(s);
@@ -1388,11 +1403,12 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
             snprintf(r->verdict, sizeof r->verdict, "%s and %s are both significant (%s) and not "
                      "distinguishable with this data: their Delta AIC differ by %.2f (< 2)",
                      a->name, b->name, corr, fabs(a->delta_aic - b->delta_aic));
-            if (probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate) < 3)
-                snprintf(r->separate, sizeof r->separate, "none of the probes tried (a motored "
-                         "run at the case's point, the case at 0.75 and 1.25 x its speed) "
-                         "separates %s from %s by 3 sigma or more: to these measurements they "
-                         "are the same", a->name, b->name);
+            if (probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate) < PROBE_SIGMA)
+                snprintf(r->separate, sizeof r->separate, "none of the probes tried (the "
+                         "case's measurements of weight 0, a motored run at the case's point, "
+                         "the case at 0.75 and 1.25 x its speed) separates %s from %s by %g "
+                         "sigma or more: to these measurements they are the same", a->name,
+                         b->name, PROBE_SIGMA);
         } else if (sa) {
             int w = snprintf(r->verdict, sizeof r->verdict, "%s: significant (p = %.3g, %s), "
                              "chi2/dof %.4g -> %.4g, explains %.0f %% of the excess over the "
