@@ -897,7 +897,7 @@ static void signature(const cmp *cm, const cmp_result *b, char *buf, size_t n)
 /* chi^2 of the sets (complete: base values included) with every job started from the base
  * point's kept state, so that two such numbers differ by the parameters, not by their paths. */
 static td_status fresh_chi2(const evaluator *ev0, const char *const *sets, size_t n, int jobs,
-                            double *chi2, td_error *err)
+                            double *chi2, cmp_result *keep, td_error *err)
 {
     evaluator ev = *ev0;
     ev.nbase = 0;
@@ -905,7 +905,7 @@ static td_status fresh_chi2(const evaluator *ev0, const char *const *sets, size_
     if (ev.base_memo && cmp_memo_create(ev.cm, ev.base_memo, 0, &memo, err) != TD_OK)
         return err->code;
     double *tmp = malloc((ev.m ? ev.m : 1) * sizeof *tmp);
-    td_status st = tmp ? evaluate_memo(&ev, sets, n, jobs, memo, tmp, chi2, NULL, err)
+    td_status st = tmp ? evaluate_memo(&ev, sets, n, jobs, memo, tmp, chi2, keep, err)
                        : td_fail(err, TD_ERR_NOMEM, "out of memory");
     free(tmp);
     cmp_memo_free(memo);
@@ -1319,14 +1319,16 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
             sl[j] = sb[j];
         double x2;
         td_error fe;
-        if (fresh_chi2(&ev, sl, na, o.jobs, &x2, &fe) == TD_OK)
+        if (fresh_chi2(&ev, sl, na, o.jobs, &x2, c < 3 ? &d->after : NULL, &fe) == TD_OK) {
             d->chi2_after = x2;
+            d->have_after = c < 3; /* the comparison after, for the top three by score */
+        }
         r->evaluations++;
         if (r->nbase == 0)
             continue;
         /* the null at its base values: the sets after the candidate's own */
         const size_t skip = (size_t)d->nset + (size_t)d->np;
-        if (fresh_chi2(&ev, sl + skip, na - skip, o.jobs, &x2, &fe) == TD_OK &&
+        if (fresh_chi2(&ev, sl + skip, na - skip, o.jobs, &x2, NULL, &fe) == TD_OK &&
             x2 < r->chi2_null)
             r->chi2_null = x2;
         r->evaluations++;
@@ -1378,17 +1380,32 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
         }
     }
     qsort(r->cand, (size_t)r->ncand, sizeof *r->cand, by_rank);
-    /* comparisons after, for the top three fitted */
+    /* where the top three (by rank now) improved: their comparisons after, from the fresh runs
+     * (a fitted candidate ranked in the top three was among the top three by score: only those
+     * are fitted unless --top asks for more, and then its comparison is run here) */
     for (int c = 0; c < r->ncand && c < 3; c++) {
         diag_candidate *d = &r->cand[c];
         if (!d->fitted)
             break;
-        td_error fe;
-        if (calfit_compare(d->fit, calfit_result(d->fit)->x, &d->after, &fe) == TD_OK) {
-            d->have_after = 1;
-            improved_where(&r->before, &d->after, d->improved, sizeof d->improved);
+        if (!d->have_after) {
+            char sb[CALIB_MAX_PARAMS + DIAG_MAX_SET][SET_MAX];
+            const char *sl[CALIB_MAX_PARAMS + DIAG_MAX_SET];
+            const size_t na = fitted_sets(d, sb, CALIB_MAX_PARAMS + DIAG_MAX_SET);
+            for (size_t j = 0; j < na; j++)
+                sl[j] = sb[j];
+            double x2;
+            td_error fe;
+            d->have_after = fresh_chi2(&ev, sl, na, o.jobs, &x2, &d->after, &fe) == TD_OK;
         }
+        if (d->have_after)
+            improved_where(&r->before, &d->after, d->improved, sizeof d->improved);
     }
+    /* the comparisons of candidates no longer in the top three are not written: free them */
+    for (int c = 3; c < r->ncand; c++)
+        if (r->cand[c].have_after) {
+            cmp_result_free(&r->cand[c].after);
+            r->cand[c].have_after = 0;
+        }
     /* verdict */
     {
         const diag_candidate *a = r->ncand > 0 ? &r->cand[0] : NULL;
