@@ -96,6 +96,55 @@ static int csv_cell(const char *path, int row, const char *col, char *buf, size_
     return ok;
 }
 
+/* A standard normal draw: Box-Muller on xorshift64* (the tests' own noise, reproducible). */
+static double gauss(uint64_t *s)
+{
+    double u[2];
+    for (int j = 0; j < 2; j++) {
+        *s ^= *s >> 12;
+        *s ^= *s << 25;
+        *s ^= *s >> 27;
+        u[j] = ((*s * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
+    }
+    return sqrt(-2 * log(u[0] + 1e-300)) * cos(2 * 3.14159265358979323846 * u[1]);
+}
+
+/* The model's motored and fired pressures (bar, by angle -360 .. 359.5 in 0.5 deg) of the
+ * none_a set's case, from tdsim compare's residuals (run into out; their rows go window by
+ * window). */
+static void none_a_traces(const char *out, double p[2][1440])
+{
+    static cli_res r;
+    RUN(&r, "compare", "data/testbed/hidden/none_a/case.ini", "-j", "2", "--no-plots", "--quiet",
+        "--out", out);
+    assert_int_equal(r.rc, 0);
+    static const char *const meas[2] = {"motored", "fired"};
+    for (int m = 0; m < 2; m++) {
+        char path[320], x[32], v[32];
+        snprintf(path, sizeof path, "%s/residuals_%s.csv", out, meas[m]);
+        int n = 0;
+        for (int k = 1; csv_cell(path, k, "x", x, sizeof x); k++, n++) {
+            csv_cell(path, k, "model", v, sizeof v);
+            const int i = (int)lround((atof(x) + 360) * 2);
+            assert_true(i >= 0 && i < 1440);
+            p[m][i] = atof(v);
+        }
+        assert_int_equal(n, 1440);
+    }
+}
+
+/* A trace file as the hidden sets hold it: the angle and p + offset + white noise of sigma. */
+static void write_trace(const char *path, const double *p, double offset, double sigma,
+                        uint64_t *s)
+{
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fprintf(f, "crank_angle_deg\tp_bar\n");
+    for (int i = 0; i < 1440; i++)
+        fprintf(f, "%.1f\t%.5f\n", -360 + 0.5 * i, p[i] + offset + sigma * gauss(s));
+    fclose(f);
+}
+
 /* The number of rows of diagnosis.csv whose verdict is "significant". */
 static int significant_rows(const char *path)
 {
@@ -132,14 +181,7 @@ static void test_pvalues(void **state)
     int above = 0;
     const int N = 40000;
     for (int i = 0; i < N; i++) {
-        double u[2];
-        for (int j = 0; j < 2; j++) {
-            s ^= s >> 12;
-            s ^= s << 25;
-            s ^= s >> 27;
-            u[j] = ((s * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
-        }
-        const double z = sqrt(-2 * log(u[0] + 1e-300)) * cos(2 * 3.14159265358979323846 * u[1]);
+        const double z = gauss(&s);
         const double lr = z > 0 ? z * z : 0; /* the mean of n draws is z / sqrt(n) */
         above += diag_lr_pvalue(lr, 1, 1) < 0.05;
     }
@@ -240,24 +282,9 @@ static void test_false_alarms(void **state)
     static cli_res r;
     char out[256];
     snprintf(out, sizeof out, "%s/null_model", tmp);
-    RUN(&r, "compare", "data/testbed/hidden/none_a/case.ini", "-j", "2", "--no-plots", "--quiet",
-        "--out", out);
-    assert_int_equal(r.rc, 0);
     static double p[2][1440];
+    none_a_traces(out, p);
     const char *meas[2] = {"motored", "fired"};
-    for (int m = 0; m < 2; m++) {
-        char path[320], x[32], v[32];
-        snprintf(path, sizeof path, "%s/residuals_%s.csv", out, meas[m]);
-        int n = 0;
-        for (int k = 1; csv_cell(path, k, "x", x, sizeof x); k++) {
-            csv_cell(path, k, "model", v, sizeof v);
-            const int i = (int)lround((atof(x) + 360) * 2);
-            assert_true(i >= 0 && i < 1440);
-            p[m][i] = atof(v);
-            n++;
-        }
-        assert_int_equal(n, 1440);
-    }
     char cwd[1024];
     assert_non_null(getcwd(cwd, sizeof cwd));
     int alarms = 0;
@@ -271,22 +298,7 @@ static void test_false_alarms(void **state)
         assert_int_equal(system(cmd), 0);
         for (int m = 0; m < 2; m++) {
             snprintf(path, sizeof path, "%s/%s.txt", d, meas[m]);
-            FILE *f = fopen(path, "w");
-            assert_non_null(f);
-            fprintf(f, "crank_angle_deg\tp_bar\n");
-            for (int i = 0; i < 1440; i++) {
-                double u[2];
-                for (int j = 0; j < 2; j++) {
-                    s ^= s >> 12;
-                    s ^= s << 25;
-                    s ^= s >> 27;
-                    u[j] = ((s * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
-                }
-                const double z =
-                    sqrt(-2 * log(u[0] + 1e-300)) * cos(2 * 3.14159265358979323846 * u[1]);
-                fprintf(f, "%.1f\t%.5f\n", -360 + 0.5 * i, p[m][i] + 0.05 * z);
-            }
-            fclose(f);
+            write_trace(path, p[m], 0, 0.05, &s);
         }
         snprintf(path, sizeof path, "%s/case.ini", d);
         FILE *f = fopen(path, "w");
@@ -485,43 +497,16 @@ static void test_indistinct(void **state)
     static cli_res r;
     char out[256], d[256], path[400], cwd[1024];
     snprintf(out, sizeof out, "%s/indistinct_model", tmp);
-    RUN(&r, "compare", "data/testbed/hidden/none_a/case.ini", "-j", "2", "--no-plots", "--quiet",
-        "--out", out);
-    assert_int_equal(r.rc, 0);
+    static double p[2][1440];
+    none_a_traces(out, p);
     assert_non_null(getcwd(cwd, sizeof cwd));
     snprintf(d, sizeof d, "%s/indistinct", tmp);
     assert_int_equal(mkdir(d, 0755), 0);
-    const char *meas[2] = {"motored", "fired"};
     uint64_t s = 7355608;
-    for (int m = 0; m < 2; m++) {
-        char res[320], x[32], v[32];
-        snprintf(res, sizeof res, "%s/residuals_%s.csv", out, meas[m]);
-        snprintf(path, sizeof path, "%s/%s.txt", d, meas[m]);
-        FILE *f = fopen(path, "w");
-        assert_non_null(f);
-        fprintf(f, "crank_angle_deg\tp_bar\n");
-        static double p[1440]; /* the residuals' rows go window by window: by angle here */
-        int n = 0;
-        for (int k = 1; csv_cell(res, k, "x", x, sizeof x); k++, n++) {
-            csv_cell(res, k, "model", v, sizeof v);
-            const int i = (int)lround((atof(x) + 360) * 2);
-            assert_true(i >= 0 && i < 1440);
-            p[i] = atof(v);
-        }
-        assert_int_equal(n, 1440);
-        for (int i = 0; i < 1440; i++) {
-            double u[2];
-            for (int j = 0; j < 2; j++) {
-                s ^= s >> 12;
-                s ^= s << 25;
-                s ^= s >> 27;
-                u[j] = ((s * 2685821657736338717ULL) >> 11) * (1.0 / 9007199254740992.0);
-            }
-            const double z = sqrt(-2 * log(u[0] + 1e-300)) * cos(2 * 3.14159265358979323846 * u[1]);
-            fprintf(f, "%.1f\t%.5f\n", -360 + 0.5 * i, p[i] + (m == 1 ? 0.2735 : 0) + 0.05 * z);
-        }
-        fclose(f);
-    }
+    snprintf(path, sizeof path, "%s/motored.txt", d);
+    write_trace(path, p[0], 0, 0.05, &s);
+    snprintf(path, sizeof path, "%s/fired.txt", d);
+    write_trace(path, p[1], 0.2735, 0.05, &s);
     snprintf(path, sizeof path, "%s/case.ini", d);
     FILE *f = fopen(path, "w");
     assert_non_null(f);

@@ -75,6 +75,22 @@ static td_status on_sample(void *ctx, const record_sample *s, td_error *err)
     return TD_OK;
 }
 
+/* tdsim's command line in-process; its error output on stderr if it fails. */
+static int run_cli(int argc, char **argv)
+{
+    FILE *o = tmpfile(), *e = tmpfile();
+    const int rc = cli_main(argc, argv, NULL, o, e);
+    if (rc != 0) {
+        char msg[2048] = "";
+        rewind(e);
+        msg[fread(msg, 1, sizeof msg - 1, e)] = '\0';
+        fprintf(stderr, "tdsim %s failed (%d): %s\n", argv[1], rc, msg);
+    }
+    fclose(o);
+    fclose(e);
+    return rc;
+}
+
 /* The comparison whose page is tested: a motored DI trace (the model's, 1 deg, with a line of
  * text that needs escaping in its description) and two points. */
 static int make_report(void)
@@ -119,37 +135,16 @@ static int make_report(void)
             root);
     fclose(f);
     snprintf(out_dir, sizeof out_dir, "%s/out", dir);
-    FILE *o = tmpfile(), *e = tmpfile();
     char a0[] = "tdsim", a1[] = "compare", a3[] = "--out", a5[] = "--quiet";
     char *argv[] = {a0, a1, p, a3, out_dir, a5, NULL};
-    const int rc = cli_main(6, argv, NULL, o, e);
-    if (rc != 0) {
-        char msg[2048] = "";
-        rewind(e);
-        msg[fread(msg, 1, sizeof msg - 1, e)] = '\0';
-        fprintf(stderr, "tdsim compare failed (%d): %s\n", rc, msg);
-    }
-    fclose(o);
-    fclose(e);
-    if (rc != 0)
+    if (run_cli(6, argv) != 0)
         return -1;
     /* the diagnosis of the same case, its page with an overlay per measurement */
     snprintf(diag_dir, sizeof diag_dir, "%s/diag", dir);
-    o = tmpfile();
-    e = tmpfile();
     char d1[] = "diagnose", d2[] = "--candidates", d3[] = "effects", d4[] = "--effects",
          d5[] = "crevice", d6[] = "--top", d7[] = "1";
     char *dargv[] = {a0, d1, p, d2, d3, d4, d5, d6, d7, a3, diag_dir, a5, NULL};
-    const int drc = cli_main(12, dargv, NULL, o, e);
-    if (drc != 0) {
-        char msg[2048] = "";
-        rewind(e);
-        msg[fread(msg, 1, sizeof msg - 1, e)] = '\0';
-        fprintf(stderr, "tdsim diagnose failed (%d): %s\n", drc, msg);
-    }
-    fclose(o);
-    fclose(e);
-    return drc == 0 ? 0 : -1;
+    return run_cli(12, dargv) == 0 ? 0 : -1;
 }
 
 static int setup(void **state)

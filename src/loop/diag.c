@@ -926,6 +926,18 @@ static size_t fitted_sets(const diag_candidate *c, char (*buf)[SET_MAX], size_t 
     return n;
 }
 
+/* fresh_chi2 of candidate d at its fitted point (its sets, its and the base's values). */
+static td_status fresh_fitted(const evaluator *ev, const diag_candidate *d, int jobs, double *chi2,
+                              cmp_result *keep, td_error *err)
+{
+    char sb[CALIB_MAX_PARAMS + DIAG_MAX_SET][SET_MAX];
+    const char *sl[CALIB_MAX_PARAMS + DIAG_MAX_SET];
+    const size_t na = fitted_sets(d, sb, CALIB_MAX_PARAMS + DIAG_MAX_SET);
+    for (size_t j = 0; j < na; j++)
+        sl[j] = sb[j];
+    return fresh_chi2(ev, sl, na, jobs, chi2, keep, err);
+}
+
 /* Returns the largest separation found (sigma units; 0: none). */
 static double probes(const evaluator *ev0, const calfit_case *cc, const diag_options *o,
                      const diag_candidate *A, const diag_candidate *B, char *out, size_t outn)
@@ -1312,23 +1324,26 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
         diag_candidate *d = &r->cand[c];
         if (!d->fitted)
             continue;
-        char sb[CALIB_MAX_PARAMS + DIAG_MAX_SET][SET_MAX];
-        const char *sl[CALIB_MAX_PARAMS + DIAG_MAX_SET];
-        const size_t na = fitted_sets(d, sb, CALIB_MAX_PARAMS + DIAG_MAX_SET);
-        for (size_t j = 0; j < na; j++)
-            sl[j] = sb[j];
         double x2;
         td_error fe;
-        if (fresh_chi2(&ev, sl, na, o.jobs, &x2, c < 3 ? &d->after : NULL, &fe) == TD_OK) {
+        if (fresh_fitted(&ev, d, o.jobs, &x2, c < 3 ? &d->after : NULL, &fe) == TD_OK) {
             d->chi2_after = x2;
             d->have_after = c < 3; /* the comparison after, for the top three by score */
         }
         r->evaluations++;
         if (r->nbase == 0)
             continue;
-        /* the null at its base values: the sets after the candidate's own */
-        const size_t skip = (size_t)d->nset + (size_t)d->np;
-        if (fresh_chi2(&ev, sl + skip, na - skip, o.jobs, &x2, NULL, &fe) == TD_OK &&
+        /* the null at its base values: the base's sets of its fitted point */
+        char sb[CALIB_MAX_PARAMS][SET_MAX];
+        const char *sl[CALIB_MAX_PARAMS];
+        const calib_result *cr = calfit_result(d->fit);
+        size_t ns = 0;
+        for (size_t j = (size_t)d->np; j < calfit_count(d->fit) && ns < CALIB_MAX_PARAMS; j++) {
+            set_text(sb[ns], SET_MAX, calfit_param(d->fit, j)->name, cr->x[j]);
+            sl[ns] = sb[ns];
+            ns++;
+        }
+        if (fresh_chi2(&ev, sl, ns, o.jobs, &x2, NULL, &fe) == TD_OK &&
             x2 < r->chi2_null)
             r->chi2_null = x2;
         r->evaluations++;
@@ -1388,14 +1403,9 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
         if (!d->fitted)
             break;
         if (!d->have_after) {
-            char sb[CALIB_MAX_PARAMS + DIAG_MAX_SET][SET_MAX];
-            const char *sl[CALIB_MAX_PARAMS + DIAG_MAX_SET];
-            const size_t na = fitted_sets(d, sb, CALIB_MAX_PARAMS + DIAG_MAX_SET);
-            for (size_t j = 0; j < na; j++)
-                sl[j] = sb[j];
             double x2;
             td_error fe;
-            d->have_after = fresh_chi2(&ev, sl, na, o.jobs, &x2, &d->after, &fe) == TD_OK;
+            d->have_after = fresh_fitted(&ev, d, o.jobs, &x2, &d->after, &fe) == TD_OK;
         }
         if (d->have_after)
             improved_where(&r->before, &d->after, d->improved, sizeof d->improved);
