@@ -1506,19 +1506,20 @@ def diagnosis_blocks(R, C, measured):
         if sig_ and len(rs) > 1 and rs[1]["verdict"] == "significant":
             partial.add("%s / %s" % (top["candidate"], rs[1]["candidate"]))
         second = "%s (%s)" % (rs[1]["candidate"], rs[1]["verdict"]) if len(rs) > 1 else ""
-        rows.append(["`%s`" % m["set"], m["candidate"] or "nothing", first,
+        rows.append(["`%s`" % m["set"], m["kind"], m["candidate"] or "nothing", first,
                      f(float(base.group(1)), 3) if base else "?", dof_after, second,
                      "%.0f s" % wall])
     B["diagnose_sets"] = "\n".join([
         measured(), "",
-        table(["set", "hidden", "ranked first (significant)", "χ²/dof base", "χ²/dof with it",
-               "second", "time"], rows), "",
+        table(["set", "data", "hidden", "ranked first (significant)", "χ²/dof base",
+               "χ²/dof with it", "second", "time"], rows), "",
         "The hidden one ranked first on %d of %d sets; the sets without gave no significant "
         "candidate; %s." % (ok, n, "no two significant candidates tied" if not partial else
                             "significant together: " + ", ".join(sorted(partial)))])
     F["dg_first"] = "%d of %d" % (ok, n)
     F["dg_time_max"] = f(max(walls), 0)
-    C.append(("diagnosis: the hidden effect ranks first on at least 9 of the 10 sets", ok >= 9))
+    C.append(("diagnosis: the hidden effect ranks first on at least 9 in 10 of the sets",
+              10 * ok >= 9 * n))
     return B, F
 
 
