@@ -24,7 +24,12 @@ the model keys that switch the effect on in the engine on the test bed.
 is a small test bed of its own, its engine with one hidden effect (or one wrong constant, or
 nothing) of a magnitude drawn by the set's seed from the range of HIDDEN below, nuisance
 deviations of the constants its case calibrates (NUISANCE) and sensor noise, with its case,
-its README and a line in MANIFEST.csv (set, hidden, kind: what a user knows of it).
+its README and a line in MANIFEST.csv (set, hidden, kind, candidate: what a user knows of it).
+The single-cylinder sets (HIDDEN_SETS, kind traces) record a DI cylinder's pressure motored
+and fired; the six-cylinder sets (HIDDEN6_SETS) the MWM engine of BASE on the test bed: a
+small map of steady points (kind points) or the 10 -> 75 % load step cycle by cycle (kind
+cycles).  --hidden SET rewrites that set and its MANIFEST line only (the others' lines are
+kept as they are).
 Only the Python standard library is used; tdsim must be built (make).
 """
 import argparse
@@ -37,6 +42,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import textwrap
 
 BASE = "cases/load_step_10_75.ini"
 
@@ -461,23 +467,249 @@ def gen_hidden_set(a, name, what, seed, out, manifest):
     manifest[name] = (what, "traces", cand)
 
 
+# The six-cylinder hidden-effect sets: the MWM engine of BASE on the test bed, a small map of
+# steady points (kind points) or the 10 -> 75 % load step cycle by cycle (kind cycles).  Name,
+# what is hidden, kind, seed; the magnitude drawn from HIDDEN6's range as for HIDDEN.
+HIDDEN6_SETS = [
+    ("none6_a", "none", "points", 1301), ("none6_b", "none", "points", 1302),
+    ("boost_leak6", "boost_leak", "points", 1303),
+    ("intake_heating6", "intake_heating", "points", 1304),
+    ("injector_fault6", "injector_fault", "points", 1305),
+    ("combustion_turbulence6", "combustion_turbulence", "points", 1306),
+    ("blowby6", "blowby", "points", 1307),
+    ("constant6", "constant", "points", 1309),
+    ("turbo_efficiency6", "turbo_efficiency", "points", 1308),
+    ("none6_step", "none", "cycles", 1311),
+    ("boost_leak6_step", "boost_leak", "cycles", 1312),
+]
+HIDDEN6 = {  # what: (keys switching it on, the key drawn, its range, the diagnose candidate;
+    #         a wrong constant's MANIFEST hidden is "constant")
+    "boost_leak": (["effects.boost_leak=on"], "boost_leak.area_mm2", 12.0, 30.0, "boost_leak"),
+    "intake_heating": (["effects.intake_heating=on"], "intake_heating.temperature_rise_K",
+                       12.0, 30.0, "intake_heating"),
+    # the paper's faulty pump element: cylinder 4 gets less fuel, at the pump's timing
+    "injector_fault": (["effects.injector_fault=on", "injector_fault.cylinder=4",
+                        "injector_fault.timing_shift_deg=0"],
+                       "injector_fault.fuel_factor", 0.86, 0.94, "injector_fault_cyl4"),
+    "combustion_turbulence": (["effects.combustion_turbulence=on"],
+                              "combustion_turbulence.woschni_c2_m_sK", 0.0025, 0.004,
+                              "combustion_turbulence"),
+    "blowby": (["effects.blowby=on"], "blowby.area_mm2", 0.4, 1.0, "blowby"),
+    # a fouled aftercooler: its effectiveness's constant term (eq. 9c) lower than the case's
+    "constant": ([], "aftercooler.b1", 0.45, 0.50, "aftercooler.b1"),
+    # a turbine less efficient than its map: the points see the turbocharger's overall
+    # efficiency only, which the compressor's and the shaft's constants change alike
+    "turbo_efficiency": ([], "turbine.eff_scale", 0.88, 0.94, "turbine.eff_scale"),
+}
+# the constants the six-cylinder cases calibrate (as the engine file has them) and their bounds
+HIDDEN6_CASE = {"friction.c1": (25.0, 10, 50), "combustion.k1": (0.008, 0.004, 0.016)}
+HIDDEN6_FULL = [1000, 1250, 1500]               # rack at the stop (12 mm), the dynamometer
+HIDDEN6_PART = [(1250, 50), (1500, 25), (1500, 75)]  # speed rpm, load %, the governor
+HIDDEN6_CYCLES = 40        # of the load step: the ramp (0.2 .. 1.5 s) and the speed's minimum
+
+HIDDEN6_CASE_INI = """; A hidden-effect set for tdsim diagnose (data/testbed/hidden/README.md; this set's README.md).
+; Made by scripts/gen_testbed.py --hidden {name}: do not edit.
+include = {base}
+
+[case]
+name = hidden_{name}
+description = the six-cylinder engine on a test bed with something the model may not know ({name})
+{run}
+[friction]
+c1 = {c1}
+
+[combustion]
+k1 = {k1}
+
+[calibrate]
+params = friction.c1 combustion.k1
+bounds.friction.c1 = {c1lo} {c1hi}
+bounds.combustion.k1 = {k1lo} {k1hi}
+maxeval = 120
+{meas}"""
+
+HIDDEN6_POINTS_MEAS = """
+[measurement.full_load]
+file = full_load.txt
+kind = points
+description = full load, rack at the stop, {full} rpm
+inputs = speed_rpm, rack_mm
+sigma.brake_torque_Nm = 3
+{sig}
+[measurement.part_load]
+file = part_load.txt
+kind = points
+description = part load under the governor: {part}
+inputs = speed_rpm, brake_torque_Nm
+sigma_rel.air_flow_kg_s = 0.01
+{sig}"""
+
+HIDDEN6_CYCLES_MEAS = """
+[measurement.step]
+file = step.txt
+kind = cycles
+description = load step 10 -> 75 % in 1.3 s at 1180 rpm, the first {n} cycles
+sigma.speed_rpm = 1
+sigma.rack_mm = 0.03
+sigma.boost_bar = 0.008
+sigma.p_exh_bar = 0.01
+sigma.tc_rpm = 300
+sigma.T_em_K = 5
+sigma.pmax_bar_cyl1 = 0.8
+"""
+
+HIDDEN6_README = """# Hidden-effect set `{name}`
+
+**What is hidden:** {what}.
+
+{intro}
+
+* the hidden thing above, {mag};
+* nuisance deviations of the two constants the case calibrates (`[calibrate] params`), each
+  drawn with a relative sigma of {nuis:.0%}: friction.c1 = {c1:.6g} (the case: {c1c:g}),
+  combustion.k1 = {k1:.6g} (the case: {k1c:g}).  They are what a user calibrates first on such
+  data: friction.c1, the rings' viscous-lubrication constant of the Rezeka-Henein friction
+  (Rakopoulos et al., R5a), sets how much of the indicated work reaches the brake at every
+  point (and with it the rack the governor needs) and is the least known of the engine's
+  constants; combustion.k1, the Whitehouse-Way preparation constant (R1), sets how much of
+  the fuel burns premixed, so the peak pressures, the efficiency and the exhaust temperature.
+  Neither is an effect of the library, and a user fits them before asking what else is
+  missing.
+
+`tdsim diagnose data/testbed/hidden/{name}/case.ini --refit` fits those two first and with
+every candidate.
+
+How it was made (tdsim built; the random numbers from the seed):
+
+    python3 scripts/gen_testbed.py --hidden {name} --seed {seed}
+"""
+
+
+def gen_hidden6_set(a, name, what, kind, seed, out, manifest):
+    rng = random.Random(seed)
+    c1 = HIDDEN6_CASE["friction.c1"][0] * math.exp(rng.gauss(0, NUISANCE))
+    k1 = HIDDEN6_CASE["combustion.k1"][0] * math.exp(rng.gauss(0, NUISANCE))
+    true = ["friction.c1=%.8g" % c1, "combustion.k1=%.8g" % k1]
+    mag, cand = "nothing else", ""
+    if what != "none":
+        on, key, lo, hi, cand = HIDDEN6[what]
+        v = rng.uniform(lo, hi)
+        mag = "%s = %.4g (drawn from %g .. %g)" % (key, v, lo, hi)
+        true += on + ["%s=%.8g" % (key, v)]
+    os.makedirs(out, exist_ok=True)
+    work = tempfile.mkdtemp(prefix="tdsim_hidden6_")
+    try:
+        t = Tdsim(a.tdsim, true, work)
+        if kind == "points":
+            with concurrent.futures.ThreadPoolExecutor(a.jobs) as ex:
+                full = list(ex.map(lambda s: steady_point(t, s, rack=12), HIDDEN6_FULL))
+                part = list(ex.map(lambda p: steady_point(t, p[0], load=p[1]), HIDDEN6_PART))
+            header = ["point", "speed_rpm", "rack_mm", "brake_torque_Nm"] + POINT_COLUMNS + \
+                ["air_flow_kg_s_sigma"]
+            rows = []
+            for s, r in zip(HIDDEN6_FULL, full):
+                vals = ["FL%d" % s, "%d" % s, "12",
+                        "%.1f" % noisy(rng, "brake_torque_Nm", float(r["brake_torque_Nm"]))]
+                vals += ["%.5g" % noisy(rng, c, float(r[c])) for c in POINT_COLUMNS]
+                vals.append("%.3g" % (0.01 * float(r["air_flow_kg_s"])))
+                rows.append(vals)
+            write_points(os.path.join(out, "full_load.txt"), header, rows, "  ")
+            header = ["point", "speed_rpm", "brake_torque_Nm"] + POINT_COLUMNS
+            rows = []
+            for (s, l), r in zip(HIDDEN6_PART, part):
+                vals = ["PL%d_%d" % (s, l), "%d" % s,
+                        "%.1f" % noisy(rng, "brake_torque_Nm", float(r["brake_torque_Nm"]))]
+                vals += ["%.5g" % noisy(rng, c, float(r[c])) for c in POINT_COLUMNS]
+                rows.append(vals)
+            write_points(os.path.join(out, "part_load.txt"), header, rows, "\t")
+            sig = "".join("sigma.%s = %g\n" % (c, noise_of(c)[0]) for c in POINT_COLUMNS
+                          if c not in ("air_flow_kg_s", "bsfc_g_kWh")) + \
+                "sigma_rel.bsfc_g_kWh = 0.01\n"
+            meas = HIDDEN6_POINTS_MEAS.format(
+                full=", ".join("%d" % s for s in HIDDEN6_FULL),
+                part=", ".join("%d rpm %d %%" % p for p in HIDDEN6_PART), sig=sig)
+            run = ""
+            data = ("its steady points on the test bed: full load with the rack at its stop "
+                    "(12 mm) on the dynamometer at %s rpm (`full_load.txt`: the same columns "
+                    "as the shipped `data/testbed/full_load.txt`) and part load under the "
+                    "governor at %s of 1520 N m (`part_load.txt`, as "
+                    "`data/testbed/part_load.txt`): brake torque, boost, T_im, T_em, air "
+                    "flow, bsfc, pmax and imep of every cylinder." % (
+                        ", ".join("%d" % s for s in HIDDEN6_FULL),
+                        ", ".join("%d rpm %d %%" % p for p in HIDDEN6_PART)))
+        else:
+            d = t.run("run", [], "step", ["run.cycles=%d" % HIDDEN6_CYCLES])
+            rows = read_rows(os.path.join(d, "cycles.csv"))
+            with open(os.path.join(out, "step.txt"), "w") as f:
+                f.write("# test bed log, one row per engine cycle (10 -> 75 % load in 1.3 s)\n")
+                f.write("\t".join(["cycle", "t_s"] + CYCLE_COLUMNS) + "\n")
+                for r in rows:
+                    vals = [r["cycle"], "%.5f" % float(r["t_s"])]
+                    vals += ["%.6g" % noisy(rng, c, float(r[c])) for c in CYCLE_COLUMNS]
+                    f.write("\t".join(vals) + "\n")
+            meas = HIDDEN6_CYCLES_MEAS.format(n=HIDDEN6_CYCLES)
+            run = "\n[run]\ncycles = %d\n" % HIDDEN6_CYCLES
+            data = ("its load step of 10 -> 75 %% in 1.3 s at 1180 rpm (the paper's nominal "
+                    "step, Fig. 3) recorded cycle by cycle for the first %d cycles (`step.txt`: "
+                    "speed, rack, boost, exhaust manifold pressure, turbocharger speed, T_em "
+                    "and cylinder 1's pmax, as the shipped `data/testbed/load_step_10_75.txt`)."
+                    % HIDDEN6_CYCLES)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    with open(os.path.join(out, "case.ini"), "w") as f:
+        base = os.path.relpath(os.path.abspath(BASE), os.path.abspath(out))
+        cc, kc = HIDDEN6_CASE["friction.c1"], HIDDEN6_CASE["combustion.k1"]
+        f.write(HIDDEN6_CASE_INI.format(name=name, base=base, run=run, c1=cc[0], k1=kc[0],
+                                        c1lo=cc[1], c1hi=cc[2], k1lo=kc[1], k1hi=kc[2],
+                                        meas=meas))
+    whats = {"none": "nothing: the engine is the model's, but for the nuisance deviations",
+             "constant": "a wrong constant: the aftercooler's effectiveness, its constant "
+                         "term aftercooler.b1 of eq. 9c (the case: 0.55), as if fouled",
+             "turbo_efficiency": "a wrong constant: the turbine's efficiency scaling "
+                                 "turbine.eff_scale (the case: 1, the map as it is)",
+             "injector_fault": "the effect `injector_fault` of tdsim's library on cylinder 4 "
+                               "only (its pump element delivers less fuel)"}
+    intro = textwrap.fill(
+        "A test bed made by tdsim for `tdsim diagnose` (see `../README.md`): the six-cylinder "
+        "MWM TbRHS 518S with its turbocharger (`%s`), %s Every value carries the sensor noise "
+        "the case's sigmas state (one standard deviation: %s).  The engine's case's "
+        "adaptive solver (the default) made it and the case uses it.  The engine on the test "
+        "bed differs from the case (`case.ini`) in:" % (BASE, data, ", ".join(
+            "%s %s" % (c, ("%g %%" % (100 * noise_of(c)[1])) if noise_of(c)[1] else
+                       "%g" % noise_of(c)[0])
+            for c in (POINT_COLUMNS[:5] + ["pmax_bar_cyl1", "imep_bar_cyl1"]
+                      if kind == "points" else CYCLE_COLUMNS))), width=96,
+        break_on_hyphens=False)
+    with open(os.path.join(out, "README.md"), "w") as f:
+        f.write(HIDDEN6_README.format(
+            name=name, what=whats.get(what, "the effect `%s` of tdsim's library" % what),
+            intro=intro, mag=mag, nuis=NUISANCE, c1=c1,
+            c1c=HIDDEN6_CASE["friction.c1"][0], k1=k1, k1c=HIDDEN6_CASE["combustion.k1"][0],
+            seed=seed))
+    manifest[name] = ("constant" if what == "turbo_efficiency" else what, kind, cand)
+
+
 def gen_hidden(a):
     if not os.access(a.tdsim, os.X_OK):
         sys.exit("gen_testbed: %s not found (run make first)" % a.tdsim)
     root = "data/testbed/hidden"
-    sets = HIDDEN_SETS if a.hidden == "all" else [s for s in HIDDEN_SETS if s[0] == a.hidden]
+    every = [(n, w, "traces", s) for n, w, s in HIDDEN_SETS] + HIDDEN6_SETS
+    sets = every if a.hidden == "all" else [s for s in every if s[0] == a.hidden]
     if not sets:
         sys.exit("gen_testbed: no hidden set %s (%s)" % (a.hidden,
-                                                         ", ".join(s[0] for s in HIDDEN_SETS)))
+                                                         ", ".join(s[0] for s in every)))
     mpath = os.path.join(root, "MANIFEST.csv")
     manifest = {}
     if os.path.exists(mpath):
         for r in read_rows(mpath):
             manifest[r["set"]] = (r["hidden"], r["kind"], r.get("candidate", ""))
-    for name, what, seed in sets:
+    for name, what, kind, seed in sets:
         s = seed if a.hidden == "all" or a.seed == 518 else a.seed
         out = a.out if (a.out and a.hidden != "all") else os.path.join(root, name)
-        gen_hidden_set(a, name, what, s, out, manifest)
+        if kind == "traces":
+            gen_hidden_set(a, name, what, s, out, manifest)
+        else:
+            gen_hidden6_set(a, name, what, kind, s, out, manifest)
         print("gen_testbed: wrote %s (hidden %s, seed %d)" % (out, what, s))
     if not a.out or a.hidden == "all":
         os.makedirs(root, exist_ok=True)
