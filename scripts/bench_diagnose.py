@@ -72,8 +72,9 @@ def main():
     man = rows("data/testbed/hidden/MANIFEST.csv")
     if a.sets:
         man = [m for m in man if m["set"] in a.sets.split(",")]
-    print("\n%-22s %-22s %-28s %9s %9s %9s %7s  %s" % (
-        "set", "hidden", "ranked first", "chi2/dof", "fitted", "compare", "time", "verdict"))
+    print("\n%-22s %-22s %-7s %-28s %9s %9s %9s %7s  %s" % (
+        "set", "hidden", "kind", "ranked first", "chi2/dof", "fitted", "compare", "time",
+        "verdict"))
     first_ok = n_hidden = 0
     excl = []
     for m in man:
@@ -93,12 +94,12 @@ def main():
             comp = chi2dof(cout)
         if hidden != "none":
             n_hidden += 1
-            want = "combustion.act_K" if hidden == "constant" else hidden
+            want = m.get("candidate") or hidden   # the name diagnose gives it
             first_ok += first == want
             if first == want:
                 excl.append((s, want))
-        print("%-22s %-22s %-28s %9.4g %9.6g %9.4g %6.1fs  %s" % (
-            s, hidden, first, base, fitted, comp, secs, verdict[:90]))
+        print("%-22s %-22s %-7s %-28s %9.4g %9.6g %9.4g %6.1fs  %s" % (
+            s, hidden, m["kind"], first, base, fitted, comp, secs, verdict[:90]))
     print("\nhidden effect ranked first (and significant): %d of %d" % (first_ok, n_hidden))
     print("\nwith the hidden effect excluded:")
     for s, want in excl[:4]:
