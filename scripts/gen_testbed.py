@@ -481,7 +481,12 @@ HIDDEN6_SETS = [
     ("turbo_efficiency6", "turbo_efficiency", "points", 1308),
     ("none6_step", "none", "cycles", 1311),
     ("boost_leak6_step", "boost_leak", "cycles", 1312),
+    # a smaller leak that one step cannot tell from a less efficient turbine, and the same
+    # engine (the same seed) with the step diagnose's probe names, at 1.25 x the speed, too
+    ("boost_leak6_small_step", "boost_leak_small", "cycles", 1313),
+    ("boost_leak6_probe_step", "boost_leak_small", "cycles", 1313),
 ]
+HIDDEN6_STEPS = {"boost_leak6_probe_step": [1475]}   # more steps: their initial speeds, rpm
 HIDDEN6 = {  # what: (keys switching it on, the key drawn, its range, the diagnose candidate;
     #         a wrong constant's MANIFEST hidden is "constant")
     "boost_leak": (["effects.boost_leak=on"], "boost_leak.area_mm2", 12.0, 30.0, "boost_leak"),
@@ -495,6 +500,8 @@ HIDDEN6 = {  # what: (keys switching it on, the key drawn, its range, the diagno
                               "combustion_turbulence.woschni_c2_m_sK", 0.0025, 0.004,
                               "combustion_turbulence"),
     "blowby": (["effects.blowby=on"], "blowby.area_mm2", 0.4, 1.0, "blowby"),
+    "boost_leak_small": (["effects.boost_leak=on"], "boost_leak.area_mm2", 13.0, 15.0,
+                         "boost_leak"),
     # a fouled aftercooler: its effectiveness's constant term (eq. 9c) lower than the case's
     "constant": ([], "aftercooler.b1", 0.45, 0.50, "aftercooler.b1"),
     # a turbine less efficient than its map: the points see the turbocharger's overall
@@ -648,12 +655,34 @@ def gen_hidden6_set(a, name, what, kind, seed, out, manifest):
                     vals += ["%.6g" % noisy(rng, c, float(r[c])) for c in CYCLE_COLUMNS]
                     f.write("\t".join(vals) + "\n")
             meas = HIDDEN6_CYCLES_MEAS.format(n=HIDDEN6_CYCLES)
+            for speed in HIDDEN6_STEPS.get(name, []):
+                d = t.run("run", [], "step_%d" % speed, ["run.cycles=%d" % HIDDEN6_CYCLES,
+                                                         "operating.speed_rpm=%d" % speed])
+                rows = read_rows(os.path.join(d, "cycles.csv"))
+                with open(os.path.join(out, "step_%d.txt" % speed), "w") as f:
+                    f.write("# test bed log, one row per engine cycle (10 -> 75 %% load in 1.3 s "
+                            "from %d rpm)\n" % speed)
+                    f.write("\t".join(["cycle", "t_s"] + CYCLE_COLUMNS) + "\n")
+                    for r in rows:
+                        vals = [r["cycle"], "%.5f" % float(r["t_s"])]
+                        vals += ["%.6g" % noisy(rng, c, float(r[c])) for c in CYCLE_COLUMNS]
+                        f.write("\t".join(vals) + "\n")
+                meas += HIDDEN6_CYCLES_MEAS.replace("[measurement.step]", "[measurement.step_%d]"
+                                                    % speed).replace(
+                    "file = step.txt", "file = step_%d.txt\nset = operating.speed_rpm=%d" % (
+                        speed, speed)).replace("at 1180 rpm", "from %d rpm" % speed).format(
+                    n=HIDDEN6_CYCLES)
             run = "\n[run]\ncycles = %d\n" % HIDDEN6_CYCLES
             data = ("its load step of 10 -> 75 %% in 1.3 s at 1180 rpm (the paper's nominal "
                     "step, Fig. 3) recorded cycle by cycle for the first %d cycles (`step.txt`: "
                     "speed, rack, boost, exhaust manifold pressure, turbocharger speed, T_em "
                     "and cylinder 1's pmax, as the shipped `data/testbed/load_step_10_75.txt`)."
                     % HIDDEN6_CYCLES)
+            for speed in HIDDEN6_STEPS.get(name, []):
+                data += (" The same step from %d rpm too (`step_%d.txt`, the measurement "
+                         "step_%d: the case with operating.speed_rpm = %d), one of the probes tdsim "
+                         "diagnose tries for a step: the case at 1.25 x its speed." % (
+                             speed, speed, speed, speed))
     finally:
         shutil.rmtree(work, ignore_errors=True)
     with open(os.path.join(out, "case.ini"), "w") as f:
@@ -686,7 +715,8 @@ def gen_hidden6_set(a, name, what, kind, seed, out, manifest):
             intro=intro, mag=mag, nuis=NUISANCE, c1=c1,
             c1c=HIDDEN6_CASE["friction.c1"][0], k1=k1, k1c=HIDDEN6_CASE["combustion.k1"][0],
             seed=seed))
-    manifest[name] = ("constant" if what == "turbo_efficiency" else what, kind, cand)
+    manifest[name] = ({"turbo_efficiency": "constant", "boost_leak_small": "boost_leak"}.get(
+        what, what), kind, cand)
 
 
 def gen_hidden(a):
