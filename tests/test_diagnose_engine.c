@@ -11,17 +11,19 @@
  *    little room above for a fit that is not exactly the truth; a load step of 40 cycles has
  *    280 values (1 +- 0.085).
  *  - A set with nothing hidden: no candidate is significant and the verdict says so.
- *  - Rule: every tested set with something hidden ranks it first (they were chosen as the sets
- *    whose effect the data show at test-bed noise well above the nuisance: the hidden effect's
- *    chi^2 drop is hundreds over 105 values, see the set's README for its magnitude).
+ *  - Rule: every tested set with something hidden ranks it first, 2 of 2 (the leak's chi^2
+ *    drop on the points is about 210 over 105 values, on the step about 64 over 280, and the
+ *    next candidate's Delta AIC is worse by 44 and 7: a miss is a fault, not bad luck).
  *
  * Which sets: a six-cylinder diagnosis over all candidates costs 130-150 s on 2 cores (the
  * model runs six steady points per evaluation, about 200 evaluations: the refit of the base,
  * one screening step per candidate parameter, the fits), more than make check can spend on
  * the whole file (~150 s).  So make check diagnoses TESTED below with the candidates cut to the
  * effects of the library (--candidates effects) and only the best-screened fitted (--top 1);
- * every six-cylinder set over all candidates, including the wrong constant, is make
- * bench-diagnose's (scripts/bench_diagnose.py).
+ * every six-cylinder set over all candidates, including the wrong constants, the one-cylinder
+ * injector fault and the pair of steps where one step cannot tell a boost leak from the
+ * turbocharger's efficiency and two can, is make bench-diagnose's (scripts/bench_diagnose.py;
+ * data/testbed/hidden/README.md has the results).  The three sets here take 37-50 s each.
  */
 #include "tdtest.h"
 #include "tdcli.h"
