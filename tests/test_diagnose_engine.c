@@ -13,7 +13,8 @@
  *  - A set with nothing hidden: no candidate is significant and the verdict says so.
  *  - Rule: every tested set with something hidden ranks it first, 2 of 2 (the leak's chi^2
  *    drop on the points is about 210 over 105 values, on the step about 64 over 280, and the
- *    next candidate's Delta AIC is worse by 44 and 7: a miss is a fault, not bad luck).
+ *    next candidate over all candidates is worse by Delta AIC 44 and 7: a miss is a fault, not
+ *    bad luck).
  *
  * Which sets: a six-cylinder diagnosis over all candidates costs 130-150 s on 2 cores (the
  * model runs six steady points per evaluation, about 200 evaluations: the refit of the base,
