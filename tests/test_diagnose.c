@@ -25,6 +25,7 @@
  */
 #include "tdtest.h"
 #include "tdcli.h"
+#include "tdcsv.h"
 
 #include "tdsim/diag.h"
 
@@ -38,63 +39,6 @@
 
 static char tmp[64];
 
-/* Field k (0-based) of a CSV line (quotes as RFC 4180) into buf. */
-static void csv_field(const char *line, int k, char *buf, size_t n)
-{
-    int f = 0;
-    size_t o = 0;
-    int q = 0;
-    buf[0] = '\0';
-    for (const char *p = line; *p && *p != '\n'; p++) {
-        if (q) {
-            if (*p == '"' && p[1] == '"')
-                p++;
-            else if (*p == '"') {
-                q = 0;
-                continue;
-            }
-        } else if (*p == '"') {
-            q = 1;
-            continue;
-        } else if (*p == ',') {
-            if (f == k)
-                break;
-            f++;
-            continue;
-        }
-        if (f == k && o + 1 < n)
-            buf[o++] = *p;
-    }
-    buf[o] = '\0';
-}
-
-/* Column named col of row `row` (1-based after the header) of a CSV file; 0 if there is none. */
-static int csv_cell(const char *path, int row, const char *col, char *buf, size_t n)
-{
-    FILE *f = fopen(path, "r");
-    if (!f)
-        return 0;
-    static char line[65536];
-    int k = -1, r = 0, ok = 0;
-    if (fgets(line, sizeof line, f)) {
-        char name[128];
-        for (int i = 0; i < 1024; i++) { /* steady.csv has ~200 columns */
-            csv_field(line, i, name, sizeof name);
-            if (strcmp(name, col) == 0) {
-                k = i;
-                break;
-            }
-        }
-    }
-    while (k >= 0 && fgets(line, sizeof line, f))
-        if (++r == row) {
-            csv_field(line, k, buf, n);
-            ok = 1;
-            break;
-        }
-    fclose(f);
-    return ok;
-}
 
 /* A standard normal draw: Box-Muller on xorshift64* (the tests' own noise, reproducible). */
 static double gauss(uint64_t *s)
@@ -123,8 +67,8 @@ static void none_a_traces(const char *out, double p[2][1440])
         char path[320], x[32], v[32];
         snprintf(path, sizeof path, "%s/residuals_%s.csv", out, meas[m]);
         int n = 0;
-        for (int k = 1; csv_cell(path, k, "x", x, sizeof x); k++, n++) {
-            csv_cell(path, k, "model", v, sizeof v);
+        for (int k = 1; tdcsv_cell(path, k, "x", x, sizeof x); k++, n++) {
+            tdcsv_cell(path, k, "model", v, sizeof v);
             const int i = (int)lround((atof(x) + 360) * 2);
             assert_true(i >= 0 && i < 1440);
             p[m][i] = atof(v);
@@ -150,7 +94,7 @@ static int significant_rows(const char *path)
 {
     char v[64];
     int n = 0;
-    for (int r = 1; csv_cell(path, r, "verdict", v, sizeof v); r++)
+    for (int r = 1; tdcsv_cell(path, r, "verdict", v, sizeof v); r++)
         n += strcmp(v, "significant") == 0;
     return n;
 }
@@ -189,20 +133,25 @@ static void test_pvalues(void **state)
 }
 
 typedef struct set {
-    char name[96], hidden[96], candidate[96];
+    char name[96], hidden[96], candidate[96], kind[32];
 } set;
 
 static int manifest(set *s, int max)
 {
     int n = 0;
     char v[96];
-    for (int r = 1; n < max && csv_cell("data/testbed/hidden/MANIFEST.csv", r, "set", v, sizeof v);
+    for (int r = 1; n < max && tdcsv_cell("data/testbed/hidden/MANIFEST.csv", r, "set", v, sizeof v);
          r++) {
         snprintf(s[n].name, sizeof s[n].name, "%s", v);
-        csv_cell("data/testbed/hidden/MANIFEST.csv", r, "hidden", s[n].hidden,
+        tdcsv_cell("data/testbed/hidden/MANIFEST.csv", r, "hidden", s[n].hidden,
                  sizeof s[n].hidden);
-        csv_cell("data/testbed/hidden/MANIFEST.csv", r, "candidate", s[n].candidate,
+        tdcsv_cell("data/testbed/hidden/MANIFEST.csv", r, "candidate", s[n].candidate,
                  sizeof s[n].candidate);
+        tdcsv_cell("data/testbed/hidden/MANIFEST.csv", r, "kind", s[n].kind, sizeof s[n].kind);
+        /* the single cylinder's sets (traces) here; the six-cylinder engine's points and
+         * load steps in test_diagnose_engine.c (and all of them in make bench-diagnose) */
+        if (strcmp(s[n].kind, "traces") != 0)
+            continue;
         n++;
     }
     return n;
@@ -225,8 +174,8 @@ static void test_hidden_sets(void **state)
         assert_int_equal(r.rc, 0);
         snprintf(csv, sizeof csv, "%s/diagnosis.csv", out);
         char c1[96] = "", v1[64] = "";
-        csv_cell(csv, 1, "candidate", c1, sizeof c1);
-        csv_cell(csv, 1, "verdict", v1, sizeof v1);
+        tdcsv_cell(csv, 1, "candidate", c1, sizeof c1);
+        tdcsv_cell(csv, 1, "verdict", v1, sizeof v1);
         if (!s[i].candidate[0]) { /* nothing hidden: nothing significant, and it says so */
             none++;
             assert_int_equal(significant_rows(csv), 0);
@@ -271,7 +220,7 @@ static void test_excluded(void **state)
     assert_contains(r.out, "closed part of the cycle");
     /* the excluded effect is not among the candidates */
     char c[96];
-    for (int k = 1; csv_cell(csv, k, "candidate", c, sizeof c); k++)
+    for (int k = 1; tdcsv_cell(csv, k, "candidate", c, sizeof c); k++)
         assert_string_not_equal(c, "crevice");
 }
 
@@ -364,7 +313,7 @@ static void test_one_cylinder(void **state)
         fprintf(f, "%s %s", rpm[p], rack[p]);
         for (size_t c = 0; c < sizeof cols / sizeof cols[0]; c++) {
             char v[64];
-            assert_true(csv_cell(csv, 1, cols[c], v, sizeof v));
+            assert_true(tdcsv_cell(csv, 1, cols[c], v, sizeof v));
             fprintf(f, " %s", v);
         }
         fprintf(f, "\n");
@@ -399,15 +348,15 @@ static void test_one_cylinder(void **state)
     snprintf(csv, sizeof csv, "%s/diagnosis.csv", o);
     int seen = 0;
     for (int row = 1; row <= 6; row++) {
-        assert_true(csv_cell(csv, row, "candidate", cell, sizeof cell));
+        assert_true(tdcsv_cell(csv, row, "candidate", cell, sizeof cell));
         seen |= strncmp(cell, "injector_fault_cyl", 18) == 0 ? 1 << (cell[18] - '1') : 0;
     }
     assert_int_equal(seen, 0x3f); /* one candidate per cylinder, nothing engine-wide */
-    assert_true(csv_cell(csv, 1, "candidate", cell, sizeof cell));
+    assert_true(tdcsv_cell(csv, 1, "candidate", cell, sizeof cell));
     assert_string_equal(cell, "injector_fault_cyl4");
-    assert_true(csv_cell(csv, 1, "verdict", cell, sizeof cell));
+    assert_true(tdcsv_cell(csv, 1, "verdict", cell, sizeof cell));
     assert_string_equal(cell, "significant");
-    assert_true(csv_cell(csv, 1, "fitted_values", cell, sizeof cell));
+    assert_true(tdcsv_cell(csv, 1, "fitted_values", cell, sizeof cell));
     print_message("injector_fault_cyl4 fitted at %s (truth 0.8835)\n", cell);
     assert_true(fabs(atof(cell) - 0.8835) < 0.002);
     snprintf(path, sizeof path, "%s/with_injector_fault_cyl4.ini", o);
@@ -456,7 +405,7 @@ static void test_points_signature(void **state)
         assert_int_equal(r.rc, 0);
         snprintf(csv, sizeof csv, "%s/steady.csv", o);
         for (int c = 0; c < 3; c++)
-            assert_true(csv_cell(csv, 1, cols[c], v[c], sizeof v[c]));
+            assert_true(tdcsv_cell(csv, 1, cols[c], v[c], sizeof v[c]));
         fprintf(f, "%g\t%g\t%.3f\t%s\t%s\n", rpm[p], rack[p],
                 atof(v[0]) + 38.5 * (rpm[p] - 1000) / 500, v[1], v[2]);
     }
@@ -526,7 +475,7 @@ static void test_indistinct(void **state)
     assert_contains(r.out, "pressure_offset");
     assert_contains(r.out, "measurement.fired.pressure_offset_bar");
     assert_contains(r.out, "counting the case's measurements of weight 0 separates");
-    assert_contains(r.out, ": motored ");
+    assert_contains(r.out, "most in motored ");
     /* the measurement named, counted */
     RUN(&r, "diagnose", path, "--effects", "pressure_offset", "--measurements", "motored fired",
         "--top", "2", "-j", "2", "--no-plots", "--quiet", "--out", o);
@@ -535,9 +484,9 @@ static void test_indistinct(void **state)
     assert_null(strstr(r.out, "not distinguishable"));
     char csv[400], cell[128];
     snprintf(csv, sizeof csv, "%s/diagnosis.csv", o);
-    assert_true(csv_cell(csv, 1, "candidate", cell, sizeof cell));
+    assert_true(tdcsv_cell(csv, 1, "candidate", cell, sizeof cell));
     assert_string_equal(cell, "measurement.fired.pressure_offset_bar");
-    assert_true(csv_cell(csv, 1, "verdict", cell, sizeof cell));
+    assert_true(tdcsv_cell(csv, 1, "verdict", cell, sizeof cell));
     assert_string_equal(cell, "significant");
 }
 

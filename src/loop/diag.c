@@ -991,25 +991,35 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
         ok = ok && evaluate(&ev, lb, npb, o->jobs, tmp, NULL, &rb, &e) == TD_OK;
         free(tmp);
         if (ok && ra.nres == rb.nres && ra.nent == rb.nent) {
+            /* the residuals' difference (the model's, and a measurement-side candidate's change
+             * of the processed measurement) over every value the probe gives: the chi^2 the
+             * probe's data would put between the two, its root in sigma units; and the entry
+             * where most of it is */
+            double tot = 0, most = -1;
+            const cmp_entry *where = NULL;
             for (size_t en = 0; en < ra.nent; en++) {
                 const cmp_entry *ent = &ra.ent[en];
                 if (ent->whole || (own && cc->mc.meas[ent->meas].weight > 0))
                     continue;
-                /* the residuals' difference: the model's, and a measurement-side candidate's
-                 * change of the processed measurement */
                 double s = 0;
                 for (size_t i = ent->first; i < ent->first + ent->count && i < ra.nres; i++)
                     if (ra.res[i].sigma > 0) {
                         const double d = (ra.res[i].value - rb.res[i].value) / ra.res[i].sigma;
                         s += d * d;
                     }
-                s = sqrt(s);
-                if (s > bestsep) {
-                    bestsep = s;
-                    snprintf(out, outn, "%s separates %s from %s: %s %s differs by %.1f sigma "
-                             "(root of the sum of squared differences over sigma)",
-                             what[k], A->name, B->name, ra.m[ent->meas].name, ent->window, s);
+                tot += s;
+                if (s > most) {
+                    most = s;
+                    where = ent;
                 }
+            }
+            tot = sqrt(tot);
+            if (where && tot > bestsep) {
+                bestsep = tot;
+                snprintf(out, outn, "%s separates %s from %s by %.1f sigma (the root of the sum "
+                         "of squared differences over sigma; most in %s %s %s)", what[k],
+                         A->name, B->name, tot, ra.m[where->meas].name, where->channel,
+                         where->window);
             }
         }
         cmp_result_free(&ra);
