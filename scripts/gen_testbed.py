@@ -697,7 +697,9 @@ def gen_hidden6_set(a, name, what, kind, seed, out, manifest):
              "turbo_efficiency": "a wrong constant: the turbine's efficiency scaling "
                                  "turbine.eff_scale (the case: 1, the map as it is)",
              "injector_fault": "the effect `injector_fault` of tdsim's library on cylinder 4 "
-                               "only (its pump element delivers less fuel)"}
+                               "only (its pump element delivers less fuel)",
+             "boost_leak_small": "the effect `boost_leak` of tdsim's library, a smaller leak "
+                                 "than boost_leak6_step's"}
     intro = textwrap.fill(
         "A test bed made by tdsim for `tdsim diagnose` (see `../README.md`): the six-cylinder "
         "MWM TbRHS 518S with its turbocharger (`%s`), %s Every value carries the sensor noise "
