@@ -1467,6 +1467,12 @@ def diagnosis_runs():
                                 "diagnose_set_" + m["set"], [os.path.join(o, "diagnosis.csv")])
         sets.append((m, out, wall, read_csv(os.path.join(o, "diagnosis.csv"))))
     R["sets"] = sets
+    # the three-trace set of the six-cylinder engine: the shipped test bed's traces
+    o = os.path.join(base, "traces6")
+    R["traces6"], _, R["traces6_wall"], _ = tdsim(
+        ["diagnose", "cases/calibrate_combustion.ini", "--measurements",
+         "motored full_1500 part_1250 low_1000", "--refit", "-j", "2", "--no-plots", "--quiet",
+         "--out", o], "diagnose_traces6", [os.path.join(o, "diagnosis.csv")])
     return R
 
 
@@ -1518,6 +1524,12 @@ def diagnosis_blocks(R, C, measured):
                             "significant together: " + ", ".join(sorted(partial)))])
     F["dg_first"] = "%d of %d" % (ok, n)
     F["dg_time_max"] = f(max(walls), 0)
+    F["dg_time_max_traces"] = f(max(w for (m, _, w, _) in R["sets"] if m["kind"] == "traces"), 0)
+    F["dg_points6_max"] = f(max(w for (m, _, w, _) in R["sets"] if m["kind"] == "points"), 0)
+    F["dg_cycles6_max"] = f(max(w for (m, _, w, _) in R["sets"] if m["kind"] == "cycles"), 0)
+    F["dg_traces6_time"] = f(R["traces6_wall"], 0)
+    F["dg_traces6_cands"] = re.search(r"diagnosed: (\d+) candidates", R["traces6"]).group(1)
+    F["dg_traces6_first"] = re.search(r"^verdict: (.*)$", R["traces6"], re.M).group(1)
     C.append(("diagnosis: the hidden effect ranks first on at least 9 in 10 of the sets",
               10 * ok >= 9 * n))
     return B, F
