@@ -158,14 +158,19 @@ static int estimate_rho(rkc *r)
     return 0;
 }
 
-/* Weighted RMS norm of a vector against the tolerances at y0 and y1. */
-static double wrms(const rkc *r, const double *e, const double *y0, const double *y1)
+/* The weighted RMS norm of the step's error estimate (Sommeijer et al. 1997)
+ *   e = 0.8 (y_n - y_n+1) + 0.4 h (F_n + F_n+1)
+ * against the tolerances at y_n and y_n+1, each component formed and weighed in one pass. */
+static double error_norm(const rkc *r, double h)
 {
+    const double *y0 = r->y, *y1 = r->yj, *f0 = r->fy, *f1 = r->ftmp;
+    const double *atol = r->atol, rtol = r->c.rtol;
     double s = 0;
     for (int i = 0; i < r->n; i++) {
+        const double e = 0.8 * (y0[i] - y1[i]) + 0.4 * h * (f0[i] + f1[i]);
         const double a = fabs(y0[i]), b = fabs(y1[i]);
-        const double w = r->atol[i] + r->c.rtol * (a > b ? a : b);
-        const double q = e[i] / w;
+        const double w = atol[i] + rtol * (a > b ? a : b);
+        const double q = e / w;
         s += q * q;
     }
     return sqrt(s / r->n);
@@ -302,9 +307,7 @@ int rkc_step(rkc *r, double t_stop, double *t, double *y, char *msg, size_t mn)
             r->rho_age = RKC_RHO_EVERY; /* and a fresh estimate with the next step */
             continue;
         }
-        for (int i = 0; i < n; i++)
-            r->yjm2[i] = 0.8 * (r->y[i] - r->yj[i]) + 0.4 * h * (r->fy[i] + r->ftmp[i]);
-        const double e = wrms(r, r->yjm2, r->y, r->yj);
+        const double e = error_norm(r, h);
         if (!(e <= 1)) {
             r->rejects++;
             double fac = isfinite(e) ? RKC_SAFETY * pow(e, -1.0 / 3) : RKC_FAC_MIN;
@@ -319,12 +322,16 @@ int rkc_step(rkc *r, double t_stop, double *t, double *y, char *msg, size_t mn)
             }
             continue;
         }
-        /* accepted */
+        /* accepted: the vectors move by pointer (y_prev <- y <- yj, f_prev <- fy <- ftmp; the
+         * old y_prev and f_prev become the free work vectors) */
         r->t_prev = r->t;
-        memcpy(r->y_prev, r->y, (size_t)n * sizeof(double));
-        memcpy(r->f_prev, r->fy, (size_t)n * sizeof(double));
-        memcpy(r->y, r->yj, (size_t)n * sizeof(double));
-        memcpy(r->fy, r->ftmp, (size_t)n * sizeof(double));
+        double *yfree = r->y_prev, *ffree = r->f_prev;
+        r->y_prev = r->y;
+        r->f_prev = r->fy;
+        r->y = r->yj;
+        r->fy = r->ftmp;
+        r->yj = yfree;
+        r->ftmp = ffree;
         r->t = h == remain ? t_stop : r->t + h;
         r->steps++;
         r->rho_age++;
