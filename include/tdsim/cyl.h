@@ -151,6 +151,7 @@ typedef struct cyl_stage {
     double P_mc, P_pc;      /* fuel prepared */
     double q_mc, q_pc;      /* heat to the walls, W */
     double flame;           /* weight of Annand's radiation term: the cycle's combustion, 0..1 */
+    int iv_open, ev_open;   /* the valves open at this angle (valve_is_open) */
 } cyl_stage;
 
 /* Results of one evaluation besides the derivatives (for the engine, traces and reports). */

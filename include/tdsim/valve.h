@@ -90,4 +90,8 @@ double valve_area(const valve *v, double theta);
 /* 1 if the valve is open at theta. */
 int valve_is_open(const valve *v, double theta);
 
+/* valve_area and valve_is_open at the same theta from one reduction of the angle: the area is
+ * returned, *open set (the two functions' results bit for bit). */
+double valve_area_open(const valve *v, double theta, int *open);
+
 #endif

@@ -192,11 +192,10 @@ int cyl_event_this_cycle(double theta, double phi, const inj_event *inj)
  * chambers.  The injection must be this cycle's: from IVC until the next injection is decided
  * the event is still the last cycle's, all of whose fuel was injected and none is left in the
  * chambers, which read as a flame through the compression. */
-static double flame_weight(const cyl_model *c, double theta, double phi, const inj_event *inj,
-                           double Mi, const double *y)
+static double flame_weight(double theta, double phi, const inj_event *inj, double Mi,
+                           const double *y, const cyl_stage *v)
 {
-    if (!(inj->mass > 0) || valve_is_open(&c->iv, theta) || valve_is_open(&c->ev, theta) ||
-        !cyl_event_this_cycle(theta, phi, inj))
+    if (!(inj->mass > 0) || v->iv_open || v->ev_open || !cyl_event_this_cycle(theta, phi, inj))
         return 0;
     const double burned = Mi - (y[CYL_U_PC] + y[CYL_X_PC] + y[CYL_U_MC] + y[CYL_X_MC]);
     const double w = burned / (FLAME_BURNED_SHARE * inj->mass);
@@ -210,7 +209,7 @@ static void valve_flows(const cyl_model *c, double theta, const vol_gas *gi, con
                         vol_flux *fi, const vol_gas *ge, vol_flux *fe, cyl_stage *v)
 {
     const vol_gas *gm = &v->gm;
-    const double a_iv = valve_area(&c->iv, theta);
+    const double a_iv = valve_area_open(&c->iv, theta, &v->iv_open);
     if (a_iv > 0) {
         v->m_iv = flow_orifice(a_iv, port->p, port->T, port->pr.R, port->pr.gamma, gm->p, gm->T,
                                gm->pr.R, gm->pr.gamma, c->pi_lin);
@@ -219,7 +218,7 @@ static void valve_flows(const cyl_model *c, double theta, const vol_gas *gi, con
         if (port != gi && fi && v->m_iv > 0)
             fi->hdot += v->m_iv * (port->pr.h - gi->pr.h);
     }
-    const double a_ev = valve_area(&c->ev, theta);
+    const double a_ev = valve_area_open(&c->ev, theta, &v->ev_open);
     if (a_ev > 0) {
         v->m_ev = flow_orifice(a_ev, gm->p, gm->T, gm->pr.R, gm->pr.gamma, ge->p, ge->T, ge->pr.R,
                                ge->pr.gamma, c->pi_lin);
@@ -300,7 +299,7 @@ static double combustion(const cyl_model *c, const thermo_db *db, double theta, 
 {
     double Mi = 0, irate = 0;
     injection(c, in->inj, phi, omega, &Mi, &irate);
-    v->flame = flame_weight(c, theta, phi, in->inj, Mi, y);
+    v->flame = flame_weight(theta, phi, in->inj, Mi, y, v);
     irate *= omega; /* kg/s */
     const double k1 = in->inj->k1;
     const double po_mc = p_o2(db, &v->gm);

@@ -172,9 +172,9 @@ static double table_lift(const valve_table *t, double a)
     return L > 0 ? L : 0;
 }
 
-double valve_lift(const valve *v, double theta)
+/* The lift at event position u (< 0: closed). */
+static double lift_at(const valve *v, double u)
 {
-    double u = event_u(v, theta);
     if (u < 0)
         return 0;
     if (v->table)
@@ -183,9 +183,9 @@ double valve_lift(const valve *v, double theta)
     return v->lift_max * (v->shape == 2 ? s * s : pow(s, v->shape));
 }
 
-double valve_area(const valve *v, double theta)
+/* The effective area at lift L. */
+static double area_at(const valve *v, double L)
 {
-    double L = valve_lift(v, theta);
     if (L <= 0)
         return 0;
     double a = TD_PI * v->diameter * L;
@@ -194,9 +194,26 @@ double valve_area(const valve *v, double theta)
     return v->count * v->cd * a;
 }
 
+double valve_lift(const valve *v, double theta)
+{
+    return lift_at(v, event_u(v, theta));
+}
+
+double valve_area(const valve *v, double theta)
+{
+    return area_at(v, valve_lift(v, theta));
+}
+
 int valve_is_open(const valve *v, double theta)
 {
     return event_u(v, theta) >= 0;
+}
+
+double valve_area_open(const valve *v, double theta, int *open)
+{
+    const double u = event_u(v, theta);
+    *open = u >= 0;
+    return area_at(v, lift_at(v, u));
 }
 
 /* ---------------------------------------------------------------- lift tables */
