@@ -65,6 +65,7 @@ typedef struct thermo_nasa7 {
 typedef struct thermo_blend {
     double T_mid;
     double a[7], b[7];
+    double ha[4], hb[4]; /* a[k] / (k + 1), b[k] / (k + 1), k < 4: the terms of h/(RT) */
     double R;       /* specific gas constant, J/(kg K) */
     double h_ref;   /* absolute enthalpy at THERMO_T_REF, J/kg */
     double M;       /* mean molar mass, kg/mol */

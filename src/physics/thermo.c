@@ -206,6 +206,13 @@ static double poly_h(const double *a, double T) /* h/R, K */
     return T * (a[0] + T * (a[1] / 2 + T * (a[2] / 3 + T * (a[3] / 4 + T * a[4] / 5)))) + a[5];
 }
 
+/* poly_h with the divided coefficients d[k] = a[k] / (k + 1), k < 4, of blend_init: the same
+ * operations on the same values, bit for bit (T a[4] / 5 is divided as there). */
+static double poly_h_div(const double *d, const double *a, double T)
+{
+    return T * (d[0] + T * (d[1] + T * (d[2] + T * (d[3] + T * a[4] / 5)))) + a[5];
+}
+
 static double poly_s(const double *a, double T) /* s/R */
 {
     return a[0] * log(T) + T * (a[1] + T * (a[2] / 2 + T * (a[3] / 3 + T * a[4] / 4))) + a[6];
@@ -244,6 +251,10 @@ static td_status blend_init(thermo_blend *bl, const thermo_nasa7 sp[], const dou
             bl->a[k] += w * sp[s].a[k];
             bl->b[k] += w * sp[s].b[k];
         }
+    }
+    for (int k = 0; k < 4; k++) {
+        bl->ha[k] = bl->a[k] / (k + 1);
+        bl->hb[k] = bl->b[k] / (k + 1);
     }
     bl->R = THERMO_R_U * nmol;
     bl->M = 1.0 / nmol;
@@ -545,10 +556,12 @@ void thermo_props_eval(const thermo_db *db, double F, double T, thermo_props *ou
     const int hi = T >= db->air.T_mid;
     const double *ca = hi ? db->air.b : db->air.a;
     const double *cb = hi ? db->prod.b : db->prod.a;
+    const double *da = hi ? db->air.hb : db->air.ha;
+    const double *dbb = hi ? db->prod.hb : db->prod.ha;
     /* the two pseudo-species at T, then the blend (linear in F) */
     const double cpa = poly_cp(ca, T), cpb = poly_cp(cb, T);
-    const double ha = THERMO_R_U * poly_h(ca, T) - db->air.h_ref;
-    const double hb = THERMO_R_U * poly_h(cb, T) - db->prod.h_ref;
+    const double ha = THERMO_R_U * poly_h_div(da, ca, T) - db->air.h_ref;
+    const double hb = THERMO_R_U * poly_h_div(dbb, cb, T) - db->prod.h_ref;
     const double g = 1 - F;
     const double R = g * db->air.R + F * db->prod.R;
     const double cp = THERMO_R_U * (g * cpa + F * cpb);
