@@ -84,6 +84,39 @@ static void test_orifice_regularisation(void **state)
 #undef F
 }
 
+/* The cubic as flow.h defines it, formed the long way: Psi_e = Psi(pi_lin) of flow_psi, the
+ * normalised slope s = -(1 - pi_lin) Psi'(pi_lin) / Psi_e with Psi' from a central difference
+ * of flow_psi (step 1e-6: error ~ Psi''' h^2 / 6 + eps / h ~ 1e-10 relative), b = (s - 1)/2,
+ * a = 1 - b.  flow_orifice_reg forms the same cubic from q = pi_lin^(1/gamma) in closed form;
+ * they agree to the difference quotient's error (1e-8 leaves room for it; a wrong closed form,
+ * e.g. gamma for gamma + 1, moves the slope by percents), for the gammas of air to hot
+ * products, at both ends of the cubic and inside it; flow_orifice is flow_orifice_reg. */
+static void test_orifice_cubic_closed_form(void **state)
+{
+    (void)state;
+    const double A = 2.385e-4, p = 3.137e5, T = 873.6, R = 289.3, h = 1e-6;
+    const double gammas[] = {1.2713, 1.3349, 1.3985};
+    const double pis[] = {PI_LIN, 0.98537, 0.99386, 0.999713};
+    flow_reg reg;
+    flow_reg_init(&reg, PI_LIN);
+    for (size_t i = 0; i < sizeof gammas / sizeof gammas[0]; i++) {
+        const double g = gammas[i];
+        const double psi_e = flow_psi(PI_LIN, g);
+        const double dpsi = (flow_psi(PI_LIN + h, g) - flow_psi(PI_LIN - h, g)) / (2 * h);
+        const double s = -(1 - PI_LIN) * dpsi / psi_e;
+        const double b = (s - 1) / 2, a = 1 - b;
+        for (size_t j = 0; j < sizeof pis / sizeof pis[0]; j++) {
+            const double x = (1 - pis[j]) / (1 - PI_LIN);
+            const double want = A * p / sqrt(R * T) * psi_e * x * (a + b * x * x);
+            const double got = flow_orifice_reg(A, p, T, R, g, pis[j] * p, 341.7, 287.1, 1.3985,
+                                                &reg);
+            assert_rel(got, want, 1e-8);
+            assert_true(got == flow_orifice(A, p, T, R, g, pis[j] * p, 341.7, 287.1, 1.3985,
+                                            PI_LIN));
+        }
+    }
+}
+
 /* Quadratic restriction: k = dp_ref rho_ref / mdot_ref^2 = 2500 * 1.185 / 0.45^2 =
  * 14629.6296296 1/m^4; at 3.137 kPa and 2.385 kg/m^3 upstream mdot = sqrt(rho dp / k) =
  * 0.715129650988 kg/s, so that k mdot^2 / rho = dp; reversed, the other side's density and a
@@ -121,6 +154,7 @@ int main(void)
         cmocka_unit_test(test_orifice_by_hand),
         cmocka_unit_test(test_orifice_reverse),
         cmocka_unit_test(test_orifice_regularisation),
+        cmocka_unit_test(test_orifice_cubic_closed_form),
         cmocka_unit_test(test_quadratic),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

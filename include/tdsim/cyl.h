@@ -35,6 +35,7 @@
 #define TDSIM_CYL_H
 
 #include "tdsim/comb.h"
+#include "tdsim/flow.h"
 #include "tdsim/fric.h"
 #include "tdsim/ht.h"
 #include "tdsim/inj.h"
@@ -109,6 +110,7 @@ typedef struct cyl_model {
     double p_cc;        /* crankcase pressure, Pa */
     double rec_mass;    /* kg */
     double pi_lin;      /* orifice regularisation */
+    flow_reg reg;       /* its constants (flow_reg_init) */
     double ramp;        /* injection ramp fraction */
     double q_evap;      /* energy taken from the gas per kg of fuel prepared, J/kg (thermo_fuel_
                            evaporation of [fuel]; set by the engine after cyl_model_init; 0: none) */

@@ -28,6 +28,18 @@ double flow_psi(double pi, double gamma);
 double flow_orifice(double cd_area, double p_a, double T_a, double R_a, double g_a, double p_b,
                     double T_b, double R_b, double g_b, double pi_lin);
 
+/* An orifice's regularisation with its constants formed once (flow_reg_init): pi_lin, its
+ * logarithm and the reciprocals the odd cubic needs. */
+typedef struct flow_reg {
+    double pi_lin, ln_pi_lin, inv_pi_lin, span, inv_span; /* span = 1 - pi_lin */
+} flow_reg;
+
+void flow_reg_init(flow_reg *r, double pi_lin);
+
+/* flow_orifice with the regularisation r (flow_reg_init(r, pi_lin): the same flow). */
+double flow_orifice_reg(double cd_area, double p_a, double T_a, double R_a, double g_a,
+                        double p_b, double T_b, double R_b, double g_b, const flow_reg *r);
+
 /* Signed mass flow (kg/s) from a to b through a quadratic restriction with constant k (1/m^4),
  * upstream density rho_a or rho_b chosen by the flow direction; dp_lin (Pa) regularises. */
 double flow_quadratic(double k, double p_a, double rho_a, double p_b, double rho_b, double dp_lin);

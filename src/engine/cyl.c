@@ -101,6 +101,7 @@ td_status cyl_model_init(cyl_model *c, const cyl_params *cp, const pc_params *pp
     c->p_cc = cp->p_crankcase;
     c->rec_mass = cp->rec_mass;
     c->pi_lin = pi_lin;
+    flow_reg_init(&c->reg, pi_lin);
     c->ramp = ramp;
     c->ht = ht;
     c->comb = comb;
@@ -211,8 +212,8 @@ static void valve_flows(const cyl_model *c, double theta, const vol_gas *gi, con
     const vol_gas *gm = &v->gm;
     const double a_iv = valve_area_open(&c->iv, theta, &v->iv_open);
     if (a_iv > 0) {
-        v->m_iv = flow_orifice(a_iv, port->p, port->T, port->pr.R, port->pr.gamma, gm->p, gm->T,
-                               gm->pr.R, gm->pr.gamma, c->pi_lin);
+        v->m_iv = flow_orifice_reg(a_iv, port->p, port->T, port->pr.R, port->pr.gamma, gm->p,
+                                   gm->T, gm->pr.R, gm->pr.gamma, &c->reg);
         v->h_iv = v->m_iv * (v->m_iv >= 0 ? port->pr.h : gm->pr.h);
         vol_connect(fi, port, &v->fm, gm, v->m_iv);
         if (port != gi && fi && v->m_iv > 0)
@@ -220,8 +221,8 @@ static void valve_flows(const cyl_model *c, double theta, const vol_gas *gi, con
     }
     const double a_ev = valve_area_open(&c->ev, theta, &v->ev_open);
     if (a_ev > 0) {
-        v->m_ev = flow_orifice(a_ev, gm->p, gm->T, gm->pr.R, gm->pr.gamma, ge->p, ge->T, ge->pr.R,
-                               ge->pr.gamma, c->pi_lin);
+        v->m_ev = flow_orifice_reg(a_ev, gm->p, gm->T, gm->pr.R, gm->pr.gamma, ge->p, ge->T,
+                                   ge->pr.R, ge->pr.gamma, &c->reg);
         v->h_ev = v->m_ev * (v->m_ev >= 0 ? gm->pr.h : ge->pr.h);
         vol_connect(&v->fm, gm, fe, ge, v->m_ev);
     }
@@ -232,8 +233,8 @@ static void valve_flows(const cyl_model *c, double theta, const vol_gas *gi, con
 static void fuel_transport(const cyl_model *c, const double *y, cyl_stage *v)
 {
     if (c->idi) {
-        v->m_th = flow_orifice(c->throat_cdA, v->gm.p, v->gm.T, v->gm.pr.R, v->gm.pr.gamma,
-                               v->gp.p, v->gp.T, v->gp.pr.R, v->gp.pr.gamma, c->pi_lin);
+        v->m_th = flow_orifice_reg(c->throat_cdA, v->gm.p, v->gm.T, v->gm.pr.R, v->gm.pr.gamma,
+                                   v->gp.p, v->gp.T, v->gp.pr.R, v->gp.pr.gamma, &c->reg);
         vol_connect(&v->fm, &v->gm, &v->fp, &v->gp, v->m_th);
         if (v->m_th >= 0) { /* main -> prechamber */
             const double f = v->m_th / v->gm.m;
