@@ -41,7 +41,25 @@ int vol_eval(const thermo_db *db, double m, double T, double mb, double V, vol_g
 
 /* Add a flow mdot (> 0 into dst) between a volume and its upstream: the convected enthalpy and
  * burned fraction are those of the gas that leaves. */
-void vol_connect(vol_flux *a, const vol_gas *ga, vol_flux *b, const vol_gas *gb, double mdot_ab);
+static inline void vol_connect(vol_flux *a, const vol_gas *ga, vol_flux *b, const vol_gas *gb,
+                               double mdot_ab)
+{
+    /* mdot_ab > 0: from a to b with a's state (inline: several calls per cylinder and
+     * evaluation) */
+    const vol_gas *up = mdot_ab >= 0 ? ga : gb;
+    const double h = mdot_ab * up->pr.h;
+    const double mb = mdot_ab * up->F;
+    if (a) {
+        a->mdot -= mdot_ab;
+        a->hdot -= h;
+        a->mbdot -= mb;
+    }
+    if (b) {
+        b->mdot += mdot_ab;
+        b->hdot += h;
+        b->mbdot += mb;
+    }
+}
 
 /* Time derivatives of (m, T, m_b) given the fluxes and dV/dt. */
 void vol_rates(const thermo_db *db, const vol_gas *g, double dVdt, const vol_flux *f,

@@ -26,24 +26,6 @@ int vol_eval(const thermo_db *db, double m, double T, double mb, double V, vol_g
     return 0;
 }
 
-void vol_connect(vol_flux *a, const vol_gas *ga, vol_flux *b, const vol_gas *gb, double mdot_ab)
-{
-    /* mdot_ab > 0: from a to b with a's state */
-    const vol_gas *up = mdot_ab >= 0 ? ga : gb;
-    const double h = mdot_ab * up->pr.h;
-    const double mb = mdot_ab * up->F;
-    if (a) {
-        a->mdot -= mdot_ab;
-        a->hdot -= h;
-        a->mbdot -= mb;
-    }
-    if (b) {
-        b->mdot += mdot_ab;
-        b->hdot += h;
-        b->mbdot += mb;
-    }
-}
-
 void vol_rates(const thermo_db *db, const vol_gas *g, double dVdt, const vol_flux *f,
                double *dm, double *dT, double *dmb)
 {
