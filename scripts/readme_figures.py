@@ -1495,11 +1495,16 @@ def diagnosis_blocks(R, C, measured):
               R["first_csv"][0]["candidate"] == DIAG_SET and
               R["first_csv"][0]["verdict"] == "significant"))
     C.append(("diagnosis: with the crevice chi2/dof falls into [0.7, 1.5]", 0.7 <= ca <= 1.5))
-    rows, ok, n, walls, partial = [], 0, 0, [], set()
+    rows, ok, n, walls, partial, ntied = [], 0, 0, [], set(), 0
     for m, out, wall, rs in R["sets"]:
         top = rs[0]
         sig_ = top["verdict"] == "significant"
         first = top["candidate"] if sig_ else "none significant"
+        # two the data cannot tell apart: both named, and the set counts when its hidden one is
+        # among them (the verdict says so, and which measurement would separate them)
+        tied = sig_ and "not distinguishable with this data" in out and len(rs) > 1
+        if tied:
+            first = "%s or %s (not distinguishable)" % (top["candidate"], rs[1]["candidate"])
         base = re.search(r"chi2/dof ([\d.e+-]+)\n", out)
         mres = int(re.search(r"against (\d+) values", out).group(1))
         nbase = int(re.search(r"base refitted \((\d+) param", out).group(1))
@@ -1507,9 +1512,11 @@ def diagnosis_blocks(R, C, measured):
             if sig_ else "–"
         if m["candidate"]:
             n += 1
-            ok += first == m["candidate"]
+            ok += first == m["candidate"] or (tied and m["candidate"] in (
+                top["candidate"], rs[1]["candidate"]))
+            ntied += tied
         walls.append(wall)
-        if sig_ and len(rs) > 1 and rs[1]["verdict"] == "significant":
+        if sig_ and not tied and len(rs) > 1 and rs[1]["verdict"] == "significant":
             partial.add("%s / %s" % (top["candidate"], rs[1]["candidate"]))
         second = "%s (%s)" % (rs[1]["candidate"], rs[1]["verdict"]) if len(rs) > 1 else ""
         rows.append(["`%s`" % m["set"], m["kind"], m["candidate"] or "nothing", first,
@@ -1519,9 +1526,10 @@ def diagnosis_blocks(R, C, measured):
         measured(), "",
         table(["set", "data", "hidden", "ranked first (significant)", "χ²/dof base",
                "χ²/dof with it", "second", "time"], rows), "",
-        "The hidden one ranked first on %d of %d sets; the sets without gave no significant "
-        "candidate; %s." % (ok, n, "no two significant candidates tied" if not partial else
-                            "significant together: " + ", ".join(sorted(partial)))])
+        "The hidden one ranked first, or among two the verdict calls not distinguishable (%d "
+        "such sets), on %d of %d sets; the sets without gave no significant candidate; %s." % (
+            ntied, ok, n, "no other two significant candidates" if not partial else
+            "significant together but told apart by Delta AIC: " + ", ".join(sorted(partial)))])
     F["dg_first"] = "%d of %d" % (ok, n)
     F["dg_time_max"] = f(max(walls), 0)
     F["dg_time_max_traces"] = f(max(w for (m, _, w, _) in R["sets"] if m["kind"] == "traces"), 0)
@@ -1532,6 +1540,9 @@ def diagnosis_blocks(R, C, measured):
     F["dg_traces6_first"] = re.search(r"^verdict: (.*)$", R["traces6"], re.M).group(1)
     C.append(("diagnosis: the hidden effect ranks first on at least 9 in 10 of the sets",
               10 * ok >= 9 * n))
+    C.append(("diagnosis: the sets without anything hidden give no significant candidate",
+              all(rs[0]["verdict"] != "significant" for m, _, _, rs in R["sets"]
+                  if not m["candidate"])))
     return B, F
 
 
