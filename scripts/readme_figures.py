@@ -1495,7 +1495,7 @@ def diagnosis_blocks(R, C, measured):
               R["first_csv"][0]["candidate"] == DIAG_SET and
               R["first_csv"][0]["verdict"] == "significant"))
     C.append(("diagnosis: with the crevice chi2/dof falls into [0.7, 1.5]", 0.7 <= ca <= 1.5))
-    rows, ok, n, walls, partial, ntied = [], 0, 0, [], set(), 0
+    rows, ok, n, walls, partial, ntied, missed = [], 0, 0, [], set(), 0, []
     for m, out, wall, rs in R["sets"]:
         top = rs[0]
         sig_ = top["verdict"] == "significant"
@@ -1512,9 +1512,12 @@ def diagnosis_blocks(R, C, measured):
             if sig_ else "–"
         if m["candidate"]:
             n += 1
-            ok += first == m["candidate"] or (tied and m["candidate"] in (
+            hit = first == m["candidate"] or (tied and m["candidate"] in (
                 top["candidate"], rs[1]["candidate"]))
+            ok += hit
             ntied += tied
+            if not hit:
+                missed.append(m["set"])
         walls.append(wall)
         if sig_ and not tied and len(rs) > 1 and rs[1]["verdict"] == "significant":
             partial.add("%s / %s" % (top["candidate"], rs[1]["candidate"]))
@@ -1527,8 +1530,8 @@ def diagnosis_blocks(R, C, measured):
         table(["set", "data", "hidden", "ranked first (significant)", "χ²/dof base",
                "χ²/dof with it", "second", "time"], rows), "",
         "The hidden one ranked first, or among two the verdict calls not distinguishable (%d "
-        "such sets), on %d of %d sets; the sets without gave no significant candidate; %s." % (
-            ntied, ok, n, "no other two significant candidates" if not partial else
+        "such set%s), on %d of %d sets; the sets without gave no significant candidate; %s." % (
+            ntied, "" if ntied == 1 else "s", ok, n, "no other two significant candidates" if not partial else
             "significant together but told apart by Delta AIC: " + ", ".join(sorted(partial)))])
     F["dg_first"] = "%d of %d" % (ok, n)
     F["dg_time_max"] = f(max(walls), 0)
@@ -1540,6 +1543,9 @@ def diagnosis_blocks(R, C, measured):
     F["dg_traces6_first"] = re.search(r"^verdict: (.*)$", R["traces6"], re.M).group(1)
     C.append(("diagnosis: the hidden effect ranks first on at least 9 in 10 of the sets",
               10 * ok >= 9 * n))
+    C.append(("diagnosis: the one set missed is the small boost leak of a single step "
+              "(boost_leak6_small_step), its twin with two steps not", missed ==
+              ["boost_leak6_small_step"]))
     C.append(("diagnosis: the sets without anything hidden give no significant candidate",
               all(rs[0]["verdict"] != "significant" for m, _, _, rs in R["sets"]
                   if not m["candidate"])))
