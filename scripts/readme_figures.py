@@ -395,6 +395,8 @@ def run_all():
         out, _, _, _ = run(["make", "--no-print-directory", "bench"], "bench_%d" % (i + 1))
         R["bench"].append(parse_make_bench(out, "make bench (%d)" % (i + 1)))
     R["rss"] = R["bench"][0]["rss"]
+    out, _, _, _ = tdsim(["bench", "cases/load_step_10_75.ini", "--steps"], "bench_steps")
+    R["steps"] = parse_steps(out)
     R["single_bench"] = {}
     for case in ("motored", "fired"):
         for scheme in ("fixed", "adaptive"):
@@ -409,6 +411,28 @@ def run_all():
     R["date"] = kept("date", lambda: datetime.date.today().isoformat())
     R["commit"] = kept("commit", commit)
     return R
+
+
+def parse_steps(text):
+    """The step anatomy `tdsim bench --steps` prints: its lines from the total on, the windows
+    (from, to, steps, rejected, RHS, mean step, RHS share) and the limiting states."""
+    i = text.find("steps of the transient")
+    if i < 0:
+        raise Missing("tdsim bench --steps: no step anatomy in its output")
+    lines = text[i:].rstrip("\n").split("\n")
+    m = re.search(r": (\d+) accepted \(the solver counted (\d+)\)", lines[0])
+    if not m:
+        raise Missing("tdsim bench --steps: no total line")
+    win = []
+    for ln in lines:
+        w = re.match(r"\s+(\d+)-(\d+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+) deg\s+([\d.]+)$",
+                     ln)
+        if w:
+            win.append([float(x) for x in w.groups()])
+    if len(win) != 12:
+        raise Missing("tdsim bench --steps: %d windows, not 12" % len(win))
+    return {"lines": lines, "accepted": int(m.group(1)), "counted": int(m.group(2)),
+            "windows": win}
 
 
 def parse_bench(text, who, what):
@@ -976,6 +1000,21 @@ def figures(R, eng, cyl, summ):
         "scheme): motored %s / %s ms, fired %s / %s ms."
         % (f(sb[("motored", "fixed")]["ms"], 1), f(sb[("motored", "adaptive")]["ms"], 1),
            f(sb[("fired", "fixed")]["ms"], 1), f(sb[("fired", "adaptive")]["ms"], 1))])
+
+    st = R["steps"]
+    near = sum(w[6] for w in st["windows"] if w[0] >= 90 or w[1] <= 10)
+    far = sum(w[6] for w in st["windows"] if 30 <= w[0] and w[1] <= 90)
+    C.append(("the step anatomy's steps are the solver's (%d against %d)"
+              % (st["accepted"], st["counted"]), st["accepted"] == st["counted"]))
+    C.append(("more than half of the nominal step's RHS evaluations fall in the 40 deg around "
+              "a firing TDC (%.1f %%)" % near, near > 50))
+    C.append(("the 60 deg in the middle of the firing interval take less than a third of them "
+              "(%.1f %%)" % far, far < 100 / 3))
+    F["steps_near_tdc"] = f(near, 0)
+    F["steps_middle"] = f(far, 0)
+    B["steps"] = "\n".join([
+        computed, "", "```", "$ tdsim bench cases/load_step_10_75.ini --steps", "..."]
+        + st["lines"] + ["```"])
 
     # -------------------------------------------------------------- tests
     t = R["tests"]

@@ -198,7 +198,7 @@ static void test_help_lists_options(void **state)
                                        "effects"};
     static const char *const opts[] = {"--out",    "--set",   "--traces", "--no-plots",
                                        "--quiet",  "--plain", "-j",       "--cycles",
-                                       "--resume", "--refit", "--csv"};
+                                       "--resume", "--refit", "--csv",   "--steps"};
     for (size_t c = 0; c < sizeof cmds / sizeof cmds[0]; c++) {
         cli_res h;
         RUN(&h, "help", cmds[c]);
@@ -432,10 +432,55 @@ static void test_exit_130_interrupted(void **state)
     assert_int_equal(count_files(dir, "summary.csv"), 0);
 }
 
+/* bench --steps: the step anatomy adds up to what the solver counted, its windows' shares of the
+ * RHS evaluations to 100 %; with a method that does not report attempts it is refused before any
+ * run. */
+static void test_bench_steps(void **state)
+{
+    (void)state;
+    cli_res r;
+    RUN(&r, "bench", "cases/single_cylinder_fired.ini", "--cycles", "2", "--steps");
+    assert_int_equal(r.rc, 0);
+    const char *p = strstr(r.out, "steps of the transient (2 cycles and the lead-in): ");
+    assert_non_null(p);
+    long acc = -1, counted = -2;
+    assert_int_equal(sscanf(strchr(p, ':') + 2, "%ld accepted (the solver counted %ld)", &acc,
+                            &counted),
+                     2);
+    assert_int_equal(acc, counted);
+    assert_true(acc > 100);
+    /* the windows: steps per cycle over 3 integrated cycles (2 and the lead-in), one decimal */
+    const char *w = strstr(r.out, "RHS %\n");
+    assert_non_null(w);
+    w += strlen("RHS %\n");
+    double steps = 0, share = 0;
+    int rows = 0;
+    for (int i = 0; i < 12; i++) {
+        double a, b, st, rej, rhs, h, pct;
+        assert_int_equal(sscanf(w, " %lf-%lf %lf %lf %lf %lf deg %lf", &a, &b, &st, &rej, &rhs,
+                                &h, &pct),
+                         7);
+        steps += st;
+        share += pct;
+        rows++;
+        w = strchr(w, '\n') + 1;
+    }
+    assert_int_equal(rows, 12);
+    assert_abs(3 * steps, (double)acc, 12 * 3 * 0.05 + 1e-9);
+    assert_abs(share, 100, 12 * 0.05 + 1e-9);
+    assert_contains(r.out, "the state with the largest weighted error of the step");
+    RUN(&r, "bench", "cases/single_cylinder_fired.ini", "--cycles", "2", "--steps", "--set",
+        "solver.method=bs3");
+    assert_int_equal(r.rc, 2);
+    assert_contains(r.err, "--steps: the step anatomy needs the rkc method");
+    assert_true(strstr(r.out, "this:") == NULL); /* nothing ran */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_help),
+        cmocka_unit_test(test_bench_steps),
         cmocka_unit_test(test_usage_errors),
         cmocka_unit_test(test_config_errors),
         cmocka_unit_test(test_params_listing),

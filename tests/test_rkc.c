@@ -206,6 +206,102 @@ static void test_passive_states(void **state)
     (void)ea;
 }
 
+/* The attempt observer: it sees every attempt the counters count, names the component whose
+ * error held the step, and changes nothing.  Two independent components, one a fast sine
+ * y' = A w cos(w t) (w = 7.385: its third derivative, which a second-order error estimate
+ * measures, is w^3 = 403 times A), the other a slow decay y' = -0.2385 y (third derivative
+ * 0.0136 y): with equal tolerances the sine holds every step, whichever slot it is in. */
+typedef struct two {
+    int fast; /* the sine's slot */
+} two;
+
+static int two_rhs(double t, const double *y, double *f, void *user)
+{
+    const two *p = user;
+    f[p->fast] = 7.385 * cos(7.385 * t);
+    f[1 - p->fast] = -0.2385 * y[1 - p->fast];
+    return 0;
+}
+
+typedef struct seen {
+    long accepted, rejected, stages, held[2], bad_order;
+    double t_last, h_last;
+    int last_rejected;
+} seen;
+
+static void on_attempt(void *user, double t, double h, int stages, double err, int limiting,
+                       int accepted)
+{
+    seen *s = user;
+    if (s->last_rejected && !(t == s->t_last && h < s->h_last))
+        s->bad_order++; /* a rejected step is retried from its start, smaller */
+    if (!s->last_rejected && s->accepted + s->rejected > 0 && !(t > s->t_last))
+        s->bad_order++; /* after an accepted one the next starts further on */
+    s->t_last = t;
+    s->h_last = h;
+    s->last_rejected = !accepted;
+    s->stages += stages;
+    if (accepted) {
+        s->accepted++;
+        assert_true(err <= 1);
+        if (limiting >= 0 && limiting < 2)
+            s->held[limiting]++;
+    } else {
+        s->rejected++;
+        assert_true(err > 1);
+    }
+}
+
+static void run_two(int fast, int observe, seen *sn, double y[2], long *steps, long *nfe,
+                    long *rejects)
+{
+    two p = {fast};
+    const double atol[2] = {1e-9, 1e-9}, scale[2] = {1, 1}, t_end = 3.1415;
+    rkc_config c = {.rtol = 1e-7, .atol = atol, .scale = scale, .max_step = 1,
+                    .max_steps = 1000000, .max_stages = 50};
+    if (observe) {
+        c.on_attempt = on_attempt;
+        c.attempt_user = sn;
+    }
+    y[0] = y[1] = 1.2385;
+    double t = 0;
+    rkc *r;
+    td_error err;
+    assert_ok(rkc_create(2, two_rhs, &p, &c, 0, y, &r, &err), &err);
+    char msg[256];
+    while (t < t_end)
+        assert_int_equal(rkc_step(r, t_end, &t, y, msg, sizeof msg), 0);
+    rkc_stats(r, steps, nfe, rejects, NULL);
+    rkc_free(r);
+}
+
+static void test_attempt_observer(void **state)
+{
+    (void)state;
+    for (int fast = 0; fast < 2; fast++) {
+        seen sn;
+        memset(&sn, 0, sizeof sn);
+        double y[2], y0[2];
+        long steps, nfe, rejects, steps0, nfe0, rejects0;
+        run_two(fast, 1, &sn, y, &steps, &nfe, &rejects);
+        run_two(fast, 0, NULL, y0, &steps0, &nfe0, &rejects0);
+        print_message("sine in slot %d: %ld accepted (%ld held by it), %ld rejected, %ld stage "
+                      "evaluations of %ld RHS\n",
+                      fast, sn.accepted, sn.held[fast], sn.rejected, sn.stages, nfe);
+        assert_int_equal(sn.accepted, steps);
+        assert_int_equal(sn.rejected, rejects);
+        assert_true(sn.stages <= nfe); /* the rest: first F and the power iteration */
+        assert_true(sn.stages > nfe / 2);
+        assert_int_equal(sn.bad_order, 0);
+        assert_true(steps > 20);
+        assert_true(sn.held[fast] >= 0.99 * sn.accepted);
+        /* observing changes nothing */
+        assert_int_equal(steps, steps0);
+        assert_int_equal(nfe, nfe0);
+        assert_memory_equal(y, y0, sizeof y);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -213,6 +309,7 @@ int main(void)
         cmocka_unit_test(test_order),
         cmocka_unit_test(test_recoverable_rhs),
         cmocka_unit_test(test_passive_states),
+        cmocka_unit_test(test_attempt_observer),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

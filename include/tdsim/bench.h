@@ -52,4 +52,34 @@ void bench_deviation_of(const record_cycle *a, const record_cycle *ref, int n,
 td_status bench_steady(const model *m, const char *neighbour, int *cold, int *warm, int *plain,
                        td_error *err);
 
+/* Where the transient's steps go: its attempts by the angle within the firing interval (720 deg
+ * over the cylinders, from a firing TDC: the windows of every cylinder folded onto one), and by
+ * the state whose weighted error was the largest (the cylinder's number dropped: "T_mc" for every
+ * cylinder's main-chamber temperature).  Needs the adaptive rkc method. */
+#define BENCH_WINDOWS 12
+#define BENCH_KINDS 64
+
+typedef struct bench_window {
+    long accepted, rejected;
+    long stages;       /* RHS evaluations of its attempts (an attempt of s stages costs s) */
+    double h_sum;      /* rad, over the accepted steps */
+} bench_window;
+
+typedef struct bench_kind {
+    char name[64];
+    long accepted, rejected; /* steps whose largest weighted error was this state's */
+} bench_kind;
+
+typedef struct bench_anatomy {
+    double interval;   /* the firing interval, rad */
+    bench_window w[BENCH_WINDOWS];
+    bench_kind k[BENCH_KINDS];
+    int nk;            /* kinds seen (the rest, if more, in the last: "other") */
+    long accepted, rejected, stages, unphysical;
+    bench_stats run;   /* the same run's figures (its solver's own step count) */
+} bench_anatomy;
+
+td_status bench_steps(const model *m, const char *const *sets, size_t n, int cycles,
+                      bench_anatomy *out, td_error *err);
+
 #endif

@@ -54,6 +54,21 @@ typedef void (*sim_log_fn)(void *ctx, int level, const char *msg);
  * the search starts from the first guess). */
 typedef struct sim_state sim_state;
 
+/* One attempted step of the transient (sim_options.on_attempt; the adaptive rkc method only):
+ * where it started, how large it was, and which state's error held it. */
+typedef struct sim_attempt {
+    double phi;      /* global crank angle at the step's start, rad */
+    double theta1;   /* cylinder 1's angle after its firing TDC, [0, 4 pi) rad */
+    double h;        /* step, rad */
+    int stages;
+    double err;      /* error norm: <= 1 accepted; INFINITY: a stage was unphysical */
+    int limiting;    /* the state with the largest weighted error (engine_state_name), -1: none */
+    int accepted;
+    const engine_model *m;
+} sim_attempt;
+
+typedef void (*sim_attempt_fn)(void *ctx, const sim_attempt *a);
+
 typedef struct sim_options {
     const char *out_dir;          /* reports go here (created); NULL: no files */
     int traces;                   /* sample crank-angle traces (traces.csv with out_dir) */
@@ -69,6 +84,10 @@ typedef struct sim_options {
      * cycle evaluation (done = -evaluations); may be NULL */
     void (*progress)(void *ctx, int done, int total);
     void *progress_ctx;
+    /* called after every attempted step of the transient (not of the steady-state search);
+     * NULL: none.  Needs the adaptive rkc method (else the run fails with TD_ERR_INPUT). */
+    sim_attempt_fn on_attempt;
+    void *attempt_ctx;
 } sim_options;
 
 typedef struct sim_result {

@@ -89,6 +89,24 @@ td_status solve_dense(solve *s, double phi, double *y, td_error *err);
 /* Restart from (phi, y) after a discrete change of the state or the right-hand side. */
 td_status solve_reset(solve *s, double phi, const double *y, td_error *err);
 
+/* Called after every attempted step of the adaptive rkc method (accepted or rejected): its
+ * start phi, size h, stages, error norm (<= 1 accepts; INFINITY: the right-hand side called a
+ * stage unphysical), the state with the largest weighted error (-1: none) and whether it was
+ * accepted.  Observing changes nothing. */
+typedef void (*solve_attempt_fn)(void *user, double phi, double h, int stages, double err,
+                                 int limiting, int accepted);
+
+/* 1 if the solver block selects the rkc method (method rkc, or auto on adaptive steps). */
+int solve_is_rkc(const solver_params *p);
+
+#define SOLVE_NEEDS_RKC                                                                           \
+    "the step anatomy needs the rkc method (solver.scheme = adaptive with solver.method = auto, " \
+    "or solver.method = rkc)"
+
+/* Install (fn NULL: remove) the attempt observer.  TD_ERR_INPUT unless the method is the
+ * adaptive rkc (the ARKODE methods and the fixed scheme do not report their attempts). */
+td_status solve_set_attempt_observer(solve *s, solve_attempt_fn fn, void *user, td_error *err);
+
 /* Counters: steps taken, right-hand-side evaluations, failed steps. */
 void solve_stats(const solve *s, long *steps, long *rhs_evals, long *fails);
 

@@ -123,7 +123,7 @@ static const char *const usage_effects =
 
 static const char *const usage_bench =
     "usage: tdsim bench CASE.ini [--cycles N] [--set SECTION.KEY=VALUE]... [--reference]\n"
-    "                            [--baseline 'S.K=V;S.K=V'] [--warm-from S.K=V]\n"
+    "                            [--baseline 'S.K=V;S.K=V'] [--warm-from S.K=V] [--steps]\n"
     "\n"
     "Runs the case (steady state, then the transient; no reports) and prints the simulated\n"
     "seconds per wall second (real-time factor) end to end and of the transient alone, the wall\n"
@@ -138,7 +138,10 @@ static const char *const usage_bench =
     "  --baseline L   also run with the overrides L (';'-separated, e.g. another solver) in the\n"
     "                 same process and print the speed ratio\n"
     "  --warm-from A  the steady state cold, warm from the state of the case with A (a\n"
-    "                 neighbouring operating point) and by plain relaxation: evaluations of each\n";
+    "                 neighbouring operating point) and by plain relaxation: evaluations of each\n"
+    "  --steps        where the transient's steps go (adaptive rkc only): its steps, rejections\n"
+    "                 and RHS evaluations by the angle within the firing interval, and the states\n"
+    "                 whose error held them (the largest weighted error of each step)\n";
 
 static const char *const usage_sweep =
     "usage: tdsim sweep CASE.ini [-j N] [--out DIR] [--set SECTION.KEY=VALUE]... [--no-plots]\n"
@@ -294,7 +297,8 @@ enum {
     OPT_WARM = 1 << 10,   /* --warm-from S.K=V */
     OPT_RESUME = 1 << 11, /* --resume */
     OPT_CSV = 1 << 12,    /* --csv */
-    OPT_DIAG = 1 << 13    /* --effects --exclude --candidates --measurements LIST, --refit, --top N */
+    OPT_DIAG = 1 << 13,   /* --effects --exclude --candidates --measurements LIST, --refit, --top N */
+    OPT_STEPS = 1 << 14   /* --steps */
 };
 
 /* A command: its name, the options it takes, what its one argument is (NULL: none required,
@@ -316,7 +320,7 @@ static const cli_command commands[] = {
      "a case file", &usage_calibrate},
     {"diagnose", OPT_JOBS | OPT_OUT | OPT_SET | OPT_DIAG | OPT_NO_PLOTS | OPT_QUIET, "a case file",
      &usage_diagnose},
-    {"bench", OPT_CYCLES | OPT_SET | OPT_REFERENCE | OPT_BASELINE | OPT_WARM, "a case file",
+    {"bench", OPT_CYCLES | OPT_SET | OPT_REFERENCE | OPT_BASELINE | OPT_WARM | OPT_STEPS, "a case file",
      &usage_bench},
     {"check", OPT_SET, "a case file", &usage_check},
     {"plot", 0, "a run or sweep directory", &usage_plot},
@@ -331,7 +335,7 @@ typedef struct cli_args {
     const char *out_dir;
     const char *sets[MAX_SETS];
     size_t nsets;
-    int traces, plots, quiet, plain, cycles, jobs, reference, resume, csv;
+    int traces, plots, quiet, plain, cycles, jobs, reference, resume, csv, steps;
     const char *baseline;  /* bench: "S.K=V;S.K=V" */
     const char *warm_from; /* bench: S.K=V */
     const char *effects, *exclude, *measurements; /* diagnose */
@@ -365,7 +369,7 @@ static void option_list(unsigned options, char *buf, size_t n)
     } names[] = {{OPT_JOBS, "-j"},          {OPT_PLAIN, "--plain"},   {OPT_CYCLES, "--cycles"},
                  {OPT_OUT, "--out"},        {OPT_SET, "--set"},       {OPT_TRACES, "--traces"},
                  {OPT_NO_PLOTS, "--no-plots"}, {OPT_QUIET, "--quiet"},
-                 {OPT_REFERENCE, "--reference"}, {OPT_BASELINE, "--baseline"},
+                 {OPT_REFERENCE, "--reference"}, {OPT_STEPS, "--steps"}, {OPT_BASELINE, "--baseline"},
                  {OPT_WARM, "--warm-from"}, {OPT_RESUME, "--resume"},
                  {OPT_CSV, "--csv"}, {OPT_DIAG, "--effects --exclude --candidates --measurements --refit --top"}};
     size_t used = 0;
@@ -402,6 +406,8 @@ static unsigned option_of(const char *s)
         return OPT_JOBS;
     if (strcmp(s, "--cycles") == 0)
         return OPT_CYCLES;
+    if (strcmp(s, "--steps") == 0)
+        return OPT_STEPS;
     if (strcmp(s, "--reference") == 0)
         return OPT_REFERENCE;
     if (strcmp(s, "--baseline") == 0)
@@ -485,6 +491,7 @@ static int parse_args(int argc, char **argv, int first, cli_args *a, FILE *err)
                                    argv[i]);
             break;
         case OPT_REFERENCE: a->reference = 1; break;
+        case OPT_STEPS: a->steps = 1; break;
         case OPT_RESUME: a->resume = 1; break;
         case OPT_CSV: a->csv = 1; break;
         case OPT_DIAG:
@@ -775,6 +782,38 @@ static void print_bench(FILE *out, const char *what, const bench_stats *b, int n
             100 * b->rhs_time / b->wall_transient);
 }
 
+/* The step anatomy of bench --steps. */
+static void print_anatomy(FILE *out, const bench_anatomy *an)
+{
+    const double per = an->run.cycles + 1; /* the lead-in cycle too */
+    const double deg = an->interval / TD_DEG / BENCH_WINDOWS;
+    fprintf(out, "steps of the transient (%d cycles and the lead-in): %ld accepted (the solver "
+                 "counted %ld), %ld rejected (%ld of them an unphysical stage), %ld RHS "
+                 "evaluations in their stages\n",
+            an->run.cycles, an->accepted, an->run.steps, an->rejected, an->unphysical,
+            an->stages);
+    fprintf(out, "by the angle after a firing TDC (every cylinder's interval of %.0f deg folded "
+                 "onto one), per engine cycle:\n",
+            an->interval / TD_DEG);
+    fprintf(out, "  %-11s %9s %9s %9s %12s %8s\n", "window deg", "steps", "rejected", "RHS",
+            "mean step", "RHS %");
+    for (int i = 0; i < BENCH_WINDOWS; i++) {
+        const bench_window *w = &an->w[i];
+        char win[32];
+        snprintf(win, sizeof win, "%.0f-%.0f", i * deg, (i + 1) * deg);
+        fprintf(out, "  %-11s %9.1f %9.1f %9.1f %8.3f deg %7.1f\n", win, w->accepted / per,
+                w->rejected / per, w->stages / per,
+                w->accepted > 0 ? w->h_sum / w->accepted / TD_DEG : 0,
+                an->stages > 0 ? 100.0 * w->stages / an->stages : 0);
+    }
+    fprintf(out, "the state with the largest weighted error of the step (cylinder numbers "
+                 "dropped), per engine cycle:\n");
+    fprintf(out, "  %-22s %9s %9s\n", "state", "accepted", "rejected");
+    for (int j = 0; j < an->nk && j < 12; j++)
+        fprintf(out, "  %-22s %9.1f %9.1f\n", an->k[j].name, an->k[j].accepted / per,
+                an->k[j].rejected / per);
+}
+
 /* Split "a;b;c" (copied into buf) into at most max items. */
 static size_t split_sets(const char *list, char *buf, size_t n, const char **items, size_t max)
 {
@@ -800,6 +839,12 @@ static int cmd_bench(const cli_args *a, const volatile int *intr, FILE *out, FIL
     record_cycle *rows = NULL, *ref = NULL;
     int nrows = 0, nref = 0;
     const int ncyl = P->c.model.engine.n_cyl;
+    if (a->steps && !solve_is_rkc(&P->c.solver)) { /* known before any run */
+        fprintf(err, "tdsim: %s: --steps: %s\n", a->case_path, SOLVE_NEEDS_RKC);
+        cfg_free(c);
+        free(P);
+        return 2;
+    }
     td_status st = model_create(&P->c, c, &m, &e);
     if (!st && a->baseline) {
         char buf[2048];
@@ -837,6 +882,11 @@ static int cmd_bench(const cli_args *a, const volatile int *intr, FILE *out, FIL
             fprintf(out, "steady state: %d cycle evaluations cold, %d warm (from %s), %d by "
                          "plain relaxation\n",
                     cold, warm, a->warm_from, plain);
+    }
+    if (!st && a->steps) {
+        bench_anatomy an;
+        if (!(st = bench_steps(m, NULL, 0, a->cycles, &an, &e)))
+            print_anatomy(out, &an);
     }
     if (st) {
         fprintf(err, "tdsim: %s\n", e.msg);

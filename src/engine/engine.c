@@ -877,7 +877,19 @@ void engine_state_name(const engine_model *m, int i, char *buf, size_t n)
             snprintf(buf, n, "%s.%s", r->d->name, es->name);
         return;
     }
-    snprintf(buf, n, "q%d", i - m->iy_q);
+    /* the running integrals of the engine (engine.h, EQ_*) */
+    static const char *const qn[] = {
+        "W_load",  "W_brake", "W_turb",  "W_turb_is", "W_comp",  "m_comp",   "m_turb",
+        "H_turb",  "H_tout",  "Q_exh",   "Q_ac",      "int_p_im", "int_T_im", "int_p_em",
+        "int_T_em", "int_omega_tc", "int_omega", "int_T_load", "int_T_fric", "int_T_brake",
+        "int_accel", "int_rack", "W_net", "int_W_net", "int_W_net2", "E_shaft",
+        "int_E_shaft", "int_T_ac_st"};
+    _Static_assert(sizeof qn / sizeof qn[0] == EQ_NQ, "a name for every engine integral");
+    const int q = i - m->iy_q;
+    if (q >= 0 && q < EQ_NQ)
+        snprintf(buf, n, "%s", qn[q]);
+    else
+        snprintf(buf, n, "q%d", q);
 }
 
 int engine_effect_state(const engine_model *m, const char *effect, const char *state, int k)

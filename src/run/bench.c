@@ -1,5 +1,6 @@
 /* bench_: timing and accuracy figures of a case (see include/tdsim/bench.h). */
 #include "tdsim/bench.h"
+#include "tdsim/units.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -17,8 +18,90 @@ static double now_s(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
+static td_status timed_run(const model *m, const char *const *sets, size_t n, int cycles,
+                           sim_attempt_fn on_attempt, void *attempt_ctx, bench_stats *out,
+                           record_cycle **rows, int *nrows, td_error *err);
+
 td_status bench_time(const model *m, const char *const *sets, size_t n, int cycles,
                      bench_stats *out, record_cycle **rows, int *nrows, td_error *err)
+{
+    return timed_run(m, sets, n, cycles, NULL, NULL, out, rows, nrows, err);
+}
+
+/* The attempt's kind: its state's name without the cylinder ("cyl3.T_mc" -> "T_mc"). */
+static void kind_of(const sim_attempt *a, char *buf, size_t n)
+{
+    if (a->limiting < 0) {
+        snprintf(buf, n, "(a stage unphysical)");
+        return;
+    }
+    char name[64];
+    engine_state_name(a->m, a->limiting, name, sizeof name);
+    const char *dot = strchr(name, '.');
+    snprintf(buf, n, "%s", strncmp(name, "cyl", 3) == 0 && dot ? dot + 1 : name);
+}
+
+static void on_attempt(void *ctx, const sim_attempt *a)
+{
+    bench_anatomy *an = ctx;
+    if (!(an->interval > 0))
+        an->interval = TD_4PI / a->m->n_cyl;
+    double u = fmod(a->theta1, an->interval) / an->interval;
+    int wi = (int)(u * BENCH_WINDOWS);
+    wi = wi < 0 ? 0 : wi >= BENCH_WINDOWS ? BENCH_WINDOWS - 1 : wi;
+    bench_window *w = &an->w[wi];
+    w->stages += a->stages;
+    an->stages += a->stages;
+    if (a->accepted) {
+        w->accepted++;
+        w->h_sum += a->h;
+        an->accepted++;
+    } else {
+        w->rejected++;
+        an->rejected++;
+        an->unphysical += !isfinite(a->err);
+    }
+    char kind[64];
+    kind_of(a, kind, sizeof kind);
+    int j = 0;
+    while (j < an->nk && strcmp(an->k[j].name, kind) != 0)
+        j++;
+    if (j == an->nk) {
+        if (an->nk == BENCH_KINDS) {
+            j = BENCH_KINDS - 1;
+            snprintf(an->k[j].name, sizeof an->k[j].name, "other");
+        } else {
+            snprintf(an->k[j].name, sizeof an->k[j].name, "%s", kind);
+            an->nk++;
+        }
+    }
+    if (a->accepted)
+        an->k[j].accepted++;
+    else
+        an->k[j].rejected++;
+}
+
+static int by_accepted(const void *pa, const void *pb)
+{
+    const bench_kind *a = pa, *b = pb;
+    const long x = a->accepted + a->rejected, y = b->accepted + b->rejected;
+    return (x < y) - (x > y);
+}
+
+td_status bench_steps(const model *m, const char *const *sets, size_t n, int cycles,
+                      bench_anatomy *out, td_error *err)
+{
+    memset(out, 0, sizeof *out);
+    td_status st = timed_run(m, sets, n, cycles, on_attempt, out, &out->run, NULL, NULL, err);
+    if (st)
+        return st;
+    qsort(out->k, (size_t)out->nk, sizeof out->k[0], by_accepted);
+    return TD_OK;
+}
+
+static td_status timed_run(const model *m, const char *const *sets, size_t n, int cycles,
+                           sim_attempt_fn on_attempt_fn, void *attempt_ctx, bench_stats *out,
+                           record_cycle **rows, int *nrows, td_error *err)
 {
     memset(out, 0, sizeof *out);
     char ncyc[64];
@@ -32,7 +115,8 @@ td_status bench_time(const model *m, const char *const *sets, size_t n, int cycl
     }
     all[k++] = "run.until_periodic=false";
     const model_run_opts ro = {.sets = all, .nsets = k, .label = "bench",
-                               .sim = {.time_rhs = 1, .keep_rows = rows != NULL}};
+                               .sim = {.time_rhs = 1, .keep_rows = rows != NULL,
+                                       .on_attempt = on_attempt_fn, .attempt_ctx = attempt_ctx}};
     sim_result r;
     const double t0 = now_s();
     td_status st = model_run(m, &ro, &r, err);

@@ -160,19 +160,26 @@ static int estimate_rho(rkc *r)
 
 /* The weighted RMS norm of the step's error estimate (Sommeijer et al. 1997)
  *   e = 0.8 (y_n - y_n+1) + 0.4 h (F_n + F_n+1)
- * against the tolerances at y_n and y_n+1, each component formed and weighed in one pass. */
-static double error_norm(const rkc *r, double h)
+ * against the tolerances at y_n and y_n+1, each component formed and weighed in one pass; *imax
+ * receives the component with the largest weighted error. */
+static double error_norm(const rkc *r, double h, int *imax)
 {
     const double *y0 = r->y, *y1 = r->yj, *f0 = r->fy, *f1 = r->ftmp;
     const double *atol = r->atol, rtol = r->c.rtol;
-    double s = 0;
+    double s = 0, qmax = -1;
+    int im = -1;
     for (int i = 0; i < r->n; i++) {
         const double e = 0.8 * (y0[i] - y1[i]) + 0.4 * h * (f0[i] + f1[i]);
         const double a = fabs(y0[i]), b = fabs(y1[i]);
         const double w = atol[i] + rtol * (a > b ? a : b);
         const double q = e / w;
+        if (q * q > qmax) {
+            qmax = q * q;
+            im = i;
+        }
         s += q * q;
     }
+    *imax = im;
     return sqrt(s / r->n);
 }
 
@@ -302,12 +309,17 @@ int rkc_step(rkc *r, double t_stop, double *t, double *y, char *msg, size_t mn)
             return -1;
         }
         if (rc > 0) { /* an unphysical stage: a smaller step */
+            if (r->c.on_attempt)
+                r->c.on_attempt(r->c.attempt_user, r->t, h, s, INFINITY, -1, 0);
             r->rejects++;
             h *= 0.25;
             r->rho_age = RKC_RHO_EVERY; /* and a fresh estimate with the next step */
             continue;
         }
-        const double e = error_norm(r, h);
+        int imax;
+        const double e = error_norm(r, h, &imax);
+        if (r->c.on_attempt)
+            r->c.on_attempt(r->c.attempt_user, r->t, h, s, e, imax, e <= 1);
         if (!(e <= 1)) {
             r->rejects++;
             double fac = isfinite(e) ? RKC_SAFETY * pow(e, -1.0 / 3) : RKC_FAC_MIN;
@@ -366,6 +378,12 @@ int rkc_dense(const rkc *r, double t, double *y)
     for (int i = 0; i < r->n; i++)
         y[i] = h00 * r->y_prev[i] + h10 * h * r->f_prev[i] + h01 * r->y[i] + h11 * h * r->fy[i];
     return 0;
+}
+
+void rkc_set_attempt_observer(rkc *r, rkc_attempt_fn fn, void *user)
+{
+    r->c.on_attempt = fn;
+    r->c.attempt_user = user;
 }
 
 void rkc_stats(const rkc *r, long *steps, long *nfe, long *rejects, int *max_stages)

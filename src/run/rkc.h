@@ -41,6 +41,13 @@ typedef struct rkc rkc;
 /* dy/dt at (t, y); 0 ok, > 0 recoverable (the step is retried smaller), < 0 fatal. */
 typedef int (*rkc_rhs_fn)(double t, const double *y, double *f, void *user);
 
+/* Called after every attempted step (accepted or not) when set: its start t, size h, stages,
+ * the error norm (INFINITY for a step the right-hand side called unphysical), the component
+ * with the largest weighted error (-1 for none) and whether the step was accepted.  It only
+ * reads: the integrator's results do not depend on it. */
+typedef void (*rkc_attempt_fn)(void *user, double t, double h, int stages, double err,
+                               int limiting, int accepted);
+
 typedef struct rkc_config {
     double rtol;
     const double *atol;   /* n absolute tolerances */
@@ -49,6 +56,8 @@ typedef struct rkc_config {
     double max_step;
     long max_steps;       /* per rkc_advance call */
     int max_stages;
+    rkc_attempt_fn on_attempt; /* NULL: none */
+    void *attempt_user;
 } rkc_config;
 
 td_status rkc_create(int n, rkc_rhs_fn f, void *user, const rkc_config *c, double t0,
@@ -69,6 +78,9 @@ int rkc_dense(const rkc *r, double t, double *y);
 
 /* Counters: accepted steps, RHS evaluations (stages, error estimates and the power iteration),
  * rejected steps, the largest number of stages used. */
+/* Set (or with NULL clear) the attempt observer after creation. */
+void rkc_set_attempt_observer(rkc *r, rkc_attempt_fn fn, void *user);
+
 void rkc_stats(const rkc *r, long *steps, long *nfe, long *rejects, int *max_stages);
 
 #endif

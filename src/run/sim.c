@@ -281,6 +281,9 @@ static td_status sim_create(sim *s, const td_params *P, const sim_config *cfg,
     free(passive);
     if (st)
         return st;
+    /* an attempt observer needs a method that reports attempts: known before the work */
+    if (opt && opt->on_attempt && (st = solve_set_attempt_observer(s->s, NULL, NULL, err)))
+        return st;
     if ((st = steady_setup(s, err)))
         return st;
     return trace_setup(s, err);
@@ -443,6 +446,27 @@ static td_status commit_reports(sim *s, const record_summary *sm, td_error *err)
     return st;
 }
 
+/* The integrator's attempt, as the caller's sim_attempt. */
+static void attempt_cb(void *user, double phi, double h, int stages, double err, int limiting,
+                       int accepted)
+{
+    const sim *s = user;
+    double th = fmod(engine_local_angle(&s->m, 0, phi), TD_4PI);
+    if (th < 0)
+        th += TD_4PI;
+    const sim_attempt a = {.phi = phi, .theta1 = th, .h = h, .stages = stages, .err = err,
+                           .limiting = limiting, .accepted = accepted, .m = &s->m};
+    s->opt->on_attempt(s->opt->attempt_ctx, &a);
+}
+
+/* The transient's attempt observer, when the caller asked for one. */
+static td_status watch_attempts(sim *s, td_error *err)
+{
+    if (!(s->opt && s->opt->on_attempt))
+        return TD_OK;
+    return solve_set_attempt_observer(s->s, attempt_cb, s, err);
+}
+
 /* The steady-state search, then (if the caller wants it) the state for a warm start. */
 static td_status find_steady(sim *s, sim_result *res, td_error *err)
 {
@@ -468,6 +492,8 @@ td_status sim_run(const td_params *P, const sim_config *cfg, const engine_setup 
         st = find_steady(s, res, err);
     if (!st)
         st = open_reports(s, err);
+    if (!st)
+        st = watch_attempts(s, err);
     if (!st) {
         const int n = cfg->run->until_periodic ? cfg->run->max_cycles : cfg->run->cycles;
         st = run_cycles(s, n, 0, res, err);

@@ -167,6 +167,14 @@ static td_status create_rkc(solve *s, const solver_params *p, double phi0, const
     return TD_OK;
 }
 
+/* The method a solver block selects (auto resolved: rk4 on fixed steps, rkc adaptive). */
+static int method_of(const solver_params *p)
+{
+    if (p->method == METHOD_AUTO)
+        return p->scheme == SOLVE_FIXED ? METHOD_RK4 : METHOD_RKC;
+    return p->method;
+}
+
 td_status solve_create(int n, solve_rhs_fn f, void *user, const solver_params *p, double phi0,
                        const double *y0, const double *scale, const unsigned char *passive,
                        solve **out, td_error *err)
@@ -179,9 +187,7 @@ td_status solve_create(int n, solve_rhs_fn f, void *user, const solver_params *p
     s->f = f;
     s->user = user;
     s->fixed = p->scheme == SOLVE_FIXED;
-    int method = p->method;
-    if (method == METHOD_AUTO)
-        method = s->fixed ? METHOD_RK4 : METHOD_RKC;
+    const int method = method_of(p);
     if (method == METHOD_RKC)
         return create_rkc(s, p, phi0, y0, scale, passive, out, err);
     if (SUNContext_Create(NULL, &s->ctx)) {
@@ -385,6 +391,20 @@ td_status solve_reset(solve *s, double phi, const double *y, td_error *err)
     if (flag < 0)
         return td_fail(err, TD_ERR_SOLVER, "solver reset failed: %s",
                        flag_name(flag, (char[64]){0}, 64));
+    return TD_OK;
+}
+
+int solve_is_rkc(const solver_params *p)
+{
+    return method_of(p) == METHOD_RKC;
+}
+
+td_status solve_set_attempt_observer(solve *s, solve_attempt_fn fn, void *user, td_error *err)
+{
+    if (!s->rk)
+        return td_fail(err, TD_ERR_INPUT,
+                       SOLVE_NEEDS_RKC);
+    rkc_set_attempt_observer(s->rk, fn, user);
     return TD_OK;
 }
 
