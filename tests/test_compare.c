@@ -13,6 +13,7 @@
 #include "tdtest.h"
 #include "tdcli.h"
 #include "tdcase.h"
+#include "tdcmp.h"
 
 #include "tdsim/cfg.h"
 #include "tdsim/cli.h"
@@ -185,34 +186,17 @@ static int teardown(void **state)
 }
 
 /* Load the scratch case name into a block and build its model and comparison. */
-typedef struct loaded {
-    meas_case *mc;
-    cfg *c;
-    model *m;
-    cmp *cm;
-} loaded;
+typedef tdcmp_loaded loaded;
 
 static void load(const char *name, loaded *L)
 {
     char path[512];
     snprintf(path, sizeof path, "%s/%s", dir, name);
-    L->mc = calloc(1, sizeof *L->mc);
-    assert_non_null(L->mc);
-    param_registry reg;
-    meas_case_registry(&reg);
     td_error err;
-    assert_ok(cfg_load(path, NULL, 0, L->mc, reg.b, reg.n, &L->c, &err), &err);
-    assert_ok(model_create(&L->mc->sc.c, L->c, &L->m, &err), &err);
-    assert_ok(cmp_create(L->mc, L->c, L->m, &L->cm, &err), &err);
+    assert_ok(tdcmp_load(path, L, &err), &err);
 }
 
-static void unload(loaded *L)
-{
-    cmp_free(L->cm);
-    model_free(L->m);
-    cfg_free(L->c);
-    free(L->mc);
-}
+#define unload tdcmp_unload
 
 /* ---------------------------------------------------------------- the tests */
 

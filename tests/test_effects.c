@@ -9,6 +9,7 @@
  * the six-cylinder engine and run its steady state. */
 #include "tdtest.h"
 #include "tdcase.h"
+#include "tdcmp.h"
 
 #include "tdsim/cfg.h"
 #include "tdsim/cli.h"
@@ -1234,34 +1235,17 @@ static void write_own_trace(void)
     sim_result_free(&r);
 }
 
-typedef struct loaded {
-    meas_case *mc;
-    cfg *c;
-    model *m;
-    cmp *cm;
-} loaded;
+typedef tdcmp_loaded loaded;
 
 static void load(const char *name, loaded *L)
 {
     char path[600];
     snprintf(path, sizeof path, "%s/%s", scratch, name);
-    L->mc = calloc(1, sizeof *L->mc);
-    assert_non_null(L->mc);
-    param_registry reg;
-    meas_case_registry(&reg);
     td_error err;
-    assert_ok(cfg_load(path, NULL, 0, L->mc, reg.b, reg.n, &L->c, &err), &err);
-    assert_ok(model_create(&L->mc->sc.c, L->c, &L->m, &err), &err);
-    assert_ok(cmp_create(L->mc, L->c, L->m, &L->cm, &err), &err);
+    assert_ok(tdcmp_load(path, L, &err), &err);
 }
 
-static void unload(loaded *L)
-{
-    cmp_free(L->cm);
-    model_free(L->m);
-    cfg_free(L->c);
-    free(L->mc);
-}
+#define unload tdcmp_unload
 
 static const cmp_entry *whole(const cmp_result *r)
 {
