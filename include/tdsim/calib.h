@@ -39,8 +39,10 @@
  *    with a component of at least null_component in a zero eigenvector has infinite variance
  *    (std_error = +inf, its correlations NaN).  s^2 = chi^2/(m - r) (loss none), or Huber's
  *    K^2 [sum psi^2/(m - r)]/[sum psi'/m]^2 with K = 1 + (r/m) var(psi')/mean(psi')^2 (Huber
- *    1981, Sec. 7.6).  When m <= r, or with sigmas_known, s^2 = 1 (the sigmas are taken as
- *    they are given) and the intervals use the normal quantile 1.96 instead of Student's t.
+ *    1981, Sec. 7.6), both from the recheck's residuals when there is one (see recheck in
+ *    calib_options), else the best point's.  When m <= r, or with sigmas_known, s^2 = 1
+ *    (the sigmas are taken as they are given) and the intervals use the normal quantile 1.96
+ *    instead of Student's t.
  *  - 95 % intervals: x +- t se (lin); exp(ln x +- t se_ln) (log: positive and asymmetric).
  *    Not clipped to the bounds; covers_range flags an interval that contains [lower, upper].
  *    A parameter at a bound (within xtol_rel of it, at_bound) has an optimum where the
@@ -173,6 +175,12 @@ typedef struct calib_options {
     void *callback_ctx;
     const volatile int *interrupt; /* nonzero: stop before the next evaluation, keep the best */
     const calib_history *resume;   /* non-NULL: start from its best row (see calib_run) */
+    calib_residual_fn recheck;     /* non-NULL: after the optimisation, before the statistics,
+                                      the residuals at the best point once more (worker 0), by
+                                      an evaluation that does not depend on the path that
+                                      reached it; their chi^2 is chi2_recheck and s^2 comes
+                                      from them.  Its failure is not the calibration's: the
+                                      result says so (recheck_msg) and keeps the best point's */
 } calib_options;
 
 /* A group of parameters whose effects are (nearly) collinear: what the data determine of
@@ -201,6 +209,10 @@ typedef struct calib_result {
     const double *residuals;  /* m, at x */
     double objective;         /* sum rho(r_i) at x */
     double chi2;              /* sum r_i^2 at x */
+    int have_recheck;         /* 1: the recheck's residuals are there (chi2_recheck) */
+    double chi2_recheck;      /* sum r_i^2 of the recheck at x (NaN: none, or it failed) */
+    const double *recheck_residuals; /* m, or NULL */
+    char recheck_msg[TD_ERROR_MSG_MAX]; /* why a recheck asked for is missing ("" if none) */
     double objective_start;   /* at the start point (a resumed run: its history's first row) */
     int best_evaluation;
     int evaluations;          /* of the optimisation, a resumed history's rows included */

@@ -308,6 +308,7 @@ static int alloc_arrays(calib *c)
     } while (0)
     ALLOC(c->u, n); ALLOC(c->x, n); ALLOC(c->r, m);
     ALLOC(c->best_u, n); ALLOC(c->best_x, n); ALLOC(c->best_r, m); ALLOC(c->cache_u, n);
+    ALLOC(c->recheck_r, m);
     ALLOC(c->res_start_objective, (size_t)c->o.starts);
     ALLOC(c->jac, m * n); ALLOC(c->jac_u, m * n);
     ALLOC(c->points, np * m); ALLOC(c->pts_u, np * n);
@@ -395,7 +396,7 @@ void calib_free(calib *c)
 {
     if (!c)
         return;
-    double *d[] = {c->u, c->x, c->r, c->best_u, c->best_x, c->best_r, c->cache_u,
+    double *d[] = {c->u, c->x, c->r, c->best_u, c->best_x, c->best_r, c->recheck_r, c->cache_u,
                    c->res_start_objective, c->jac, c->jac_u, c->points, c->pts_u, c->cov,
                    c->cov_s, c->se, c->ci_lo, c->ci_hi, c->corr, c->colnorm, c->eval_, c->evec,
                    c->a_work, c->dep_comb, c->dep_work, c->dep_vec, c->dep_val};
@@ -694,6 +695,7 @@ static void reset_run(calib *c)
     c->res.start_objective = c->res_start_objective;
     c->res.objective = NAN;
     c->res.chi2 = NAN;
+    c->res.chi2_recheck = NAN;
     clock_gettime(CLOCK_MONOTONIC, &c->t0);
 }
 
@@ -769,6 +771,36 @@ static td_status finish(calib *c, td_error *err)
     return TD_OK;
 }
 
+/* The recheck of the best point (calib_options.recheck); TD_ERR_INTERRUPTED only stops. */
+static td_status recheck(calib *c, td_error *err)
+{
+    calib_result *R = &c->res;
+    if (!c->o.recheck || !c->have_best)
+        return TD_OK;
+    td_error e;
+    td_error_clear(&e);
+    td_status st = c->o.recheck(c->fn_ctx, 0, c->best_x, c->recheck_r, &e);
+    double s = 0;
+    for (size_t i = 0; !st && i < c->m; i++)
+        s += c->recheck_r[i] * c->recheck_r[i];
+    if (st == TD_ERR_INTERRUPTED) {
+        R->interrupted = 1;
+        return td_fail(err, TD_ERR_INTERRUPTED, "calibration interrupted while rechecking the "
+                       "best point (best objective %.6g after %d evaluations)", R->objective,
+                       c->evals);
+    }
+    if (st == TD_OK && !isfinite(s))
+        st = td_fail(&e, TD_ERR_PHYSICS, "a residual is not finite");
+    if (st) {
+        snprintf(R->recheck_msg, sizeof R->recheck_msg, "%s", e.msg);
+        return TD_OK;
+    }
+    R->have_recheck = 1;
+    R->chi2_recheck = s;
+    R->recheck_residuals = c->recheck_r;
+    return TD_OK;
+}
+
 td_status calib_run(calib *c, td_error *err)
 {
     reset_run(c);
@@ -798,6 +830,9 @@ td_status calib_run(calib *c, td_error *err)
     if (st != TD_OK)
         return st;
     st = finish(c, err);
+    if (st != TD_OK)
+        return st;
+    st = recheck(c, err);
     if (st != TD_OK)
         return st;
     st = calib_statistics(c);

@@ -33,6 +33,7 @@ struct calib {
     double *u, *x, *r;                 /* the objective wrapper's scratch (n, n, m) */
     double *best_u, *best_x, *best_r;  /* n, n, m */
     int best_r_valid;                  /* best_r holds the residuals at best_x */
+    double *recheck_r;                 /* m: the recheck's residuals at best_x */
     double best_f, worst_good_f;
     int have_best;
     double *cache_u;                   /* one point whose objective is known (a run's start) */

@@ -199,17 +199,23 @@ static int jacobian(calib *c)
 
 /* ---- covariance -------------------------------------------------------------------------- */
 
-/* s^2 and the quantile (see calib.h). */
+/* s^2 and the quantile (see calib.h).  With a recheck its residuals give s^2, not the best
+ * point's: the optimiser keeps the lowest objective it met, so where evaluations carry noise of
+ * their own (a calibration's warm starts) the best point's chi^2 is biased low by it, and its
+ * s^2 would make every standard error too small by sqrt(chi2 / chi2_recheck); the recheck's
+ * chi^2 is the one a user reproduces at the fitted values (tdsim compare). */
 static void residual_variance(calib *c)
 {
     calib_result *R = &c->res;
     const double m = (double)c->m, d = c->o.huber_delta;
+    const double *r = R->have_recheck ? c->recheck_r : c->best_r;
+    const double chi2 = R->have_recheck ? R->chi2_recheck : R->chi2;
     R->dof = (int)c->m - R->rank;
     R->s2_from_sigmas = c->o.sigmas_known || R->dof <= 0;
     if (!R->s2_from_sigmas && c->o.loss == CALIB_LOSS_HUBER) {
         double psi2 = 0, inside = 0;
         for (size_t i = 0; i < c->m; i++) {
-            const double a = fabs(c->best_r[i]);
+            const double a = fabs(r[i]);
             psi2 += a <= d ? a * a : d * d;
             inside += a <= d;
         }
@@ -221,7 +227,7 @@ static void residual_variance(calib *c)
             R->s2_from_sigmas = 1; /* every residual beyond delta: no scale to estimate */
         }
     } else if (!R->s2_from_sigmas) {
-        R->s2 = R->chi2 / R->dof;
+        R->s2 = chi2 / R->dof;
     }
     if (R->s2_from_sigmas)
         R->s2 = 1;
