@@ -46,6 +46,13 @@
 
 struct cfg;
 
+/* Significant digits of the fitted values in the files (calibrated.ini, parameters.csv,
+ * history.csv).  On error-controlled steps a change in the 13th digit already moves a trace's
+ * chi^2 by ~0.2 % (the steps and the periodicity test decide differently), so the recheck
+ * (options.fresh) runs the values rounded to these digits: tdsim compare of calibrated.ini
+ * gives its chi^2 to the digit. */
+#define CALFIT_VALUE_DIGITS 12
+
 typedef struct calfit_params { /* [calibrate] */
     char params[PARAM_STR_MAX];       /* the keys to fit, separated by blanks or commas */
     param_text_map bounds;            /* bounds.KEY = LOWER UPPER (user units) */
@@ -92,6 +99,10 @@ typedef struct calfit_options {
     const calfit_extra *extra;         /* parameters after [calibrate]'s */
     size_t nextra;
     int without_case_params;           /* 1: only the extra parameters */
+    int fresh;                         /* 1: after the optimisation, compare its best point
+                                          once more without a memo, as tdsim compare does
+                                          (calib_options.recheck): chi2_recheck, the s^2 of
+                                          the statistics, calfit_fresh_comparison */
     calib_callback progress;           /* calib_options' (after the memo has kept the point) */
     calib_callback improved;
     void *callback_ctx;
@@ -148,6 +159,15 @@ const calib_result *calfit_result(const calfit *f);
 /* The comparison at x (user units, calfit_count values), e.g. the fitted point, on the
  * options' threads; res as from cmp_evaluate (free with cmp_result_free). */
 td_status calfit_compare(calfit *f, const double *x, cmp_result *res, td_error *err);
+
+/* The comparison of the last run's recheck (options.fresh): the best point (rounded to
+ * CALFIT_VALUE_DIGITS) compared without a memo, every trace and transient from the first guess
+ * and a points file's rows in a chain on each thread, exactly as tdsim compare runs the
+ * calibrated case, not from the states the optimiser's chain of warm starts left (the
+ * optimiser keeps the lowest objective it met, and that chain's path noise makes it biased
+ * low); its chi^2 depends on the fitted values only.  NULL without one, or when it failed
+ * (calfit_result()->recheck_msg). */
+const cmp_result *calfit_fresh_comparison(const calfit *f);
 
 /* What the comparison's memos did (runs, reuses, shortcuts) over every evaluation so far. */
 void calfit_memo_stats(const calfit *f, cmp_memo_stats *s);

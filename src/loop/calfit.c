@@ -129,6 +129,8 @@ struct calfit {
     int nchannels[MEAS_MAX];
     cmp_result start;              /* the comparison at the start point */
     int have_start;
+    cmp_result fresh;              /* the best point run fresh (options.fresh) */
+    int have_fresh;
     /* threads */
     calfit_worker w[CALIB_MAX_THREADS];
     int nworkers;
@@ -197,6 +199,8 @@ void calfit_memo_stats(const calfit *f, cmp_memo_stats *s)
         s->shortcut += w.shortcut;
         s->basis_runs += w.basis_runs;
     }
+    if (f->have_fresh) /* the recheck ran without a memo: its comparison counted them */
+        s->runs += f->fresh.runs;
 }
 
 /* "FILE:LINE: calibrate.KEY" of a [calibrate] key (an entry "bounds.friction.c1" too). */
@@ -696,6 +700,39 @@ static td_status residual_fn(void *ctx, int worker, const double *x, double *r, 
     return st;
 }
 
+/* calib_'s recheck (options.fresh): the best point, its values rounded as the files write them,
+ * compared without a memo as tdsim compare runs it (every trace and transient from the first
+ * guess, a points file's rows in a chain of warm starts on each thread), not from the best
+ * point's own runs, whose states came down the optimiser's chain; the comparison is kept for
+ * the caller (the files "after"). */
+static td_status fresh_fn(void *ctx, int worker, const double *x, double *r, td_error *err)
+{
+    calfit *f = ctx;
+    (void)worker;
+    if (f->have_fresh)
+        cmp_result_free(&f->fresh);
+    f->have_fresh = 0;
+    double xr[CALIB_MAX_PARAMS]; /* as calibrated.ini holds them */
+    for (size_t j = 0; j < f->n; j++) {
+        char t[64];
+        snprintf(t, sizeof t, "%.*g", CALFIT_VALUE_DIGITS, x[j]);
+        xr[j] = strtod(t, NULL);
+    }
+    model_value v[CALIB_MAX_PARAMS];
+    values_at(f, xr, v);
+    const cmp_options co = {.jobs = f->jobs,
+                            .sets = (const char *const *)f->sets,
+                            .nsets = f->nsets,
+                            .values = v,
+                            .nvalues = f->n,
+                            .interrupt = f->interrupt};
+    td_status st = cmp_evaluate(f->cm, &co, &f->fresh, err);
+    if (st)
+        return st;
+    f->have_fresh = 1;
+    return fill_residuals(f, &f->fresh, r, err);
+}
+
 /* The improvement callback: the reference memo keeps this point's runs, then the caller's. */
 static td_status improved_fn(void *ctx, const calib_progress *p, td_error *err)
 {
@@ -747,6 +784,7 @@ static td_status make_options(calfit *f, const calfit_case *cc, const struct cfg
     o->threads = f->nworkers;
     o->progress = progress_fn;
     o->improved = improved_fn;
+    o->recheck = f->fo.fresh ? fresh_fn : NULL;
     o->callback_ctx = f;
     o->interrupt = f->fo.interrupt;
     return TD_OK;
@@ -900,6 +938,8 @@ void calfit_free(calfit *f)
         cmp_memo_free(f->w[i].memo);
     if (f->have_start)
         cmp_result_free(&f->start);
+    if (f->have_fresh)
+        cmp_result_free(&f->fresh);
     cmp_free(f->cm);
     free(f->mc);
     free(f->keys);
@@ -921,4 +961,9 @@ td_status calfit_run(calfit *f, const calib_history *resume, td_error *err)
 td_status calfit_compare(calfit *f, const double *x, cmp_result *res, td_error *err)
 {
     return compare_at(f, f->w[0].memo, f->jobs, x, res, err);
+}
+
+const cmp_result *calfit_fresh_comparison(const calfit *f)
+{
+    return f->have_fresh ? &f->fresh : NULL;
 }

@@ -17,7 +17,7 @@
 #include <string.h>
 
 #define CALOUT_PATH_MAX 4096
-#define VALUE_DIGITS 12 /* fitted values and history columns: enough to run the same point */
+#define VALUE_DIGITS CALFIT_VALUE_DIGITS /* fitted values and history columns (see calfit.h) */
 
 /* ---------------------------------------------------------------- small helpers */
 
