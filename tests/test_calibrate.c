@@ -6,6 +6,8 @@
  *  - A calibration writes every file it promises, with the columns of the contract, and
  *    calibrated.ini reproduces the best point: `tdsim compare calibrated.ini` gives the
  *    objective history.csv records for it.
+ *  - With path noise (a coarse steady-state search from warm starts), the chi2 after that
+ *    calibrate prints and writes is `tdsim compare calibrated.ini`'s, not the chain's lowest.
  *  - Each kind of bad input exits 2 naming FILE:LINE of the [calibrate] key: an unknown key, a
  *    key that is not a number, bounds outside the registry's range, a start outside the bounds,
  *    an unknown algorithm, bounds that are not two numbers, a scale for a key that does not
@@ -298,6 +300,99 @@ static void test_files_and_calibrated_ini(void **state)
     assert_rel(strtod(chi + 7, NULL), bo, 1e-5);
 }
 
+/* The chi2 of `compare CASE` (run on one thread) as it prints it, and its files in dir/out. */
+static double compare_chi2(const char *ini, const char *out)
+{
+    char o[600];
+    snprintf(o, sizeof o, "%s/%s", dir, out);
+    const char *argv[] = {"tdsim", "compare", ini, "--out", o, "-j", "1", "--no-plots",
+                          "--quiet"};
+    cli_res c;
+    run(&c, 9, argv);
+    if (c.rc != 0)
+        fail_msg("compare %s: exit %d: %s", ini, c.rc, c.err);
+    const char *chi = strstr(c.out, "; chi2 ");
+    assert_non_null(chi);
+    return strtod(chi + 7, NULL);
+}
+
+/* The sum of compare.csv's chi2 column in dir/sub. */
+static double files_chi2(const char *sub)
+{
+    char p[600];
+    snprintf(p, sizeof p, "%s/%s/compare.csv", dir, sub);
+    csv_table t;
+    td_error err;
+    assert_ok(csv_read(p, &t, &err), &err);
+    const int ic = csv_col(&t, "chi2");
+    assert_true(ic >= 0);
+    double s = 0;
+    for (size_t i = 0; i < t.nrows; i++)
+        s += strtod(csv_cell(&t, i, ic), NULL);
+    csv_free(&t);
+    return s;
+}
+
+/* What could be wrong: the chi^2 after that calibrate prints and writes is the optimiser's
+ * lowest, reached down a chain of warm starts, and so biased low by the path noise of the
+ * steady-state search (the winner's curse), or after/ compares the chain's runs.  Here every
+ * point runs a plain steady-state search to a coarse tolerance (1e-2, fifty times the default)
+ * with the lagged wall temperature (a slow state) and Annand's a fitted (it moves the cylinder's
+ * states, as friction at a held speed does not), so that a point's brake torque depends on
+ * the state its search started from.  (The model is not the one that made the points, so the
+ * chi^2 is large: the test is about which chi^2 is reported, not the fit.)  The chain's lowest
+ * then differs from the same point compared fresh (asserted, so that the test has something to
+ * catch: 4996.23 against compare's 4997.22; the code before the recheck printed and wrote the
+ * chain's 4996.23).  On one thread compare runs the rows in the same order from the same
+ * states, so the printed chi2 after must be `tdsim compare calibrated.ini`'s to the 6 digits
+ * both print, and the chi2 of after/compare.csv and of calibrated.ini's header (10 digits)
+ * the same to their rounding. */
+static void test_chi2_after_is_compares(void **state)
+{
+    (void)state;
+    write_case("noisy.ini", "params = friction.c1 heat_transfer.annand_a_main\n"
+                            "bounds.friction.c1 = 5 60\nbounds.heat_transfer.annand_a_main = "
+                            "0.2 0.8\n[steady]\nmethod = plain\ntol = 1e-2\n"
+                            "[wall]\nmode = lagged\n");
+    char cas[512], o[512];
+    snprintf(cas, sizeof cas, "%s/noisy.ini", dir);
+    snprintf(o, sizeof o, "%s/noisy", dir);
+    const char *argv[] = {"tdsim", "calibrate", cas, "--out", o, "-j", "1", "--no-plots",
+                          "--quiet"};
+    cli_res r;
+    run(&r, 9, argv);
+    if (r.rc != 0)
+        fail_msg("exit %d: %s", r.rc, r.err);
+    const char *at = strstr(r.out, "chi2 after ");
+    if (!at)
+        fail_msg("no 'chi2 after' in: %s", r.out);
+    const double printed = strtod(at + 11, NULL);
+    double chain, x[2];
+    int rows;
+    best_row("noisy", &chain, x, 2, &rows);
+    char ini[600];
+    snprintf(ini, sizeof ini, "%s/noisy/calibrated.ini", dir);
+    const double cmp = compare_chi2(ini, "cmp_noisy");
+    const double files = files_chi2("noisy/after");
+    FILE *f = fopen(ini, "r");
+    assert_non_null(f);
+    char line[1024], head[1024] = "";
+    while (fgets(line, sizeof line, f))
+        if (strstr(line, "chi2 after "))
+            snprintf(head, sizeof head, "%s", line);
+    fclose(f);
+    const char *hc = strstr(head, "chi2 after ");
+    assert_non_null(hc);
+    const double written = strtod(hc + 11, NULL);
+    print_message("chain's lowest %.10g, printed chi2 after %.6g, calibrated.ini %.10g, "
+                  "after/ %.10g, compare %.6g (%d evaluations)\n", chain, printed, written,
+                  files, cmp, rows);
+    assert_true(fabs(chain - cmp) > 3e-5 * cmp); /* path noise well above 1e-5 */
+    assert_rel(printed, cmp, 1e-5);              /* both print 6 digits */
+    assert_rel(written, cmp, 1e-5);
+    assert_rel(files, written, 1e-5);            /* compare.csv: 6 digits per entry */
+}
+
 /* ---------------------------------------------------------------- bad input */
 
 /* Calibrating case name (with [calibrate] calib) exits 2 with "FILE:LINE: calibrate.KEY..." at
@@ -451,6 +546,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_files_and_calibrated_ini),
+        cmocka_unit_test(test_chi2_after_is_compares),
         cmocka_unit_test(test_bad_input_exits_2),
         cmocka_unit_test(test_interrupt_and_resume),
     };

@@ -207,9 +207,12 @@ static const char *const usage_calibrate =
     "  identifiability.csv  eigenvalues and vectors, condition number, what is not identifiable\n"
     "  objective.png        the objective over the evaluations (gnuplot)\n"
     "  before/, after/      tdsim compare's files at the start and at the fitted values\n"
-    "and prints the objective before -> after and each parameter +- its standard error, with\n"
-    "warnings (at a bound, not identifiable, not converged).  Ctrl-C stops it (exit 130) with\n"
-    "calibrated.ini holding the best point so far; --resume continues from DIR/history.csv.\n"
+    "and prints the objective before -> after (the lowest of the optimiser's chain of warm\n"
+    "starts), the chi2 after (the fitted point compared fresh, as tdsim compare of\n"
+    "calibrated.ini compares it; after/ and the standard errors use it) and each parameter +-\n"
+    "its standard error, with warnings (at a bound, not identifiable, not converged).\n"
+    "Ctrl-C stops it (exit 130) with calibrated.ini holding the best point so far; --resume\n"
+    "continues from DIR/history.csv.\n"
     "\n"
     "  --out DIR      output directory\n"
     "  -j N, -jN      model runs at once (1..64; default: all processors)\n"
@@ -1120,10 +1123,22 @@ static void print_calibration(FILE *out, const calfit *f, const calib_result *r,
     fprintf(out, " in %.1f s; model runs %ld, reused %ld, by the friction shortcut %ld (%ld runs "
                  "for its coefficients)\n",
             seconds, ms->runs, ms->reused, ms->shortcut, ms->basis_runs);
+    /* the optimiser's lowest objective, biased low by the path noise of its chain of warm
+     * starts (it keeps the lowest value it met); chi2 after is the best point compared fresh,
+     * as tdsim compare of calibrated.ini compares it */
     fprintf(out, "objective: %.6g -> %.6g", r->objective_start, r->objective);
-    if (r->have_stats && r->dof > 0)
-        fprintf(out, " (chi2 %.6g, chi2/dof %.4g with %d degrees of freedom)", r->chi2,
-                r->chi2 / r->dof, r->dof);
+    const double chi2 = r->have_recheck ? r->chi2_recheck : r->chi2;
+    if (r->have_recheck) {
+        fprintf(out, " (chain");
+        if (fabs(r->chi2 - r->objective) > 1e-9 * fabs(r->chi2)) /* a robust loss */
+            fprintf(out, "; its chi2 %.6g", r->chi2);
+        fprintf(out, "), chi2 after %.6g fresh", chi2);
+    }
+    if (r->have_stats && r->dof > 0 && r->have_recheck)
+        fprintf(out, " (chi2/dof %.4g with %d degrees of freedom)", chi2 / r->dof, r->dof);
+    else if (r->have_stats && r->dof > 0)
+        fprintf(out, " (chi2 %.6g, chi2/dof %.4g with %d degrees of freedom)", chi2,
+                chi2 / r->dof, r->dof);
     fprintf(out, "\nstopped: %s (%s)\n", r->nlopt_result ? r->nlopt_result : "?",
             r->converged ? "converged" : "not converged");
     int w = 0;
@@ -1171,6 +1186,9 @@ static void print_calibration(FILE *out, const calfit *f, const calib_result *r,
         if (r->bad_evaluations)
             WARN("%d evaluation%s could not be run (the last: %s)", r->bad_evaluations,
                  r->bad_evaluations == 1 ? "" : "s", r->last_bad_msg);
+        if (!r->have_recheck && r->recheck_msg[0])
+            WARN("the fitted point could not be compared fresh (%s): chi2 is the chain's, after/ "
+                 "compares the chain's runs", r->recheck_msg);
 #undef WARN
         nw = k;
     }
@@ -1214,9 +1232,12 @@ static td_status cal_finish(cal_ctx *k, calfit *f, const sweep_case *P, const cf
 {
     const calib_result *r = calfit_result(f);
     char comment[256];
-    snprintf(comment, sizeof comment, "fitted: objective %.10g -> %.10g in %d evaluations (%s)",
-             r->objective_start, r->objective, r->evaluations,
-             r->nlopt_result ? r->nlopt_result : "?");
+    int k0 = snprintf(comment, sizeof comment, "fitted: objective %.10g -> %.10g in %d "
+                      "evaluations (%s)", r->objective_start, r->objective, r->evaluations,
+                      r->nlopt_result ? r->nlopt_result : "?");
+    if (r->have_recheck && k0 > 0 && (size_t)k0 < sizeof comment)
+        snprintf(comment + k0, sizeof comment - (size_t)k0, "; chi2 after %.10g (compared fresh, "
+                 "as tdsim compare of this file does)", r->chi2_recheck);
     td_status st = cal_write_ini(k, r->x, comment, e);
     if (!st)
         st = calout_write_results(dir, f, e);
@@ -1230,13 +1251,21 @@ static td_status cal_finish(cal_ctx *k, calfit *f, const sweep_case *P, const cf
     if (cal_compare_files(f, calfit_start_comparison(f), dir, "before", P, c, k->a->plots,
                           k->err, k->a->quiet))
         return td_fail(e, TD_ERR_IO, "the comparison before could not be written");
+    /* after/: the fresh run of the fitted point (its chi^2 is the one printed), or without
+     * one the chain's runs at the best point */
+    const cmp_result *fresh = calfit_fresh_comparison(f);
     cmp_result after;
-    st = calfit_compare(f, r->x, &after, e);
-    if (st)
-        return st;
-    if (cal_compare_files(f, &after, dir, "after", P, c, k->a->plots, k->err, k->a->quiet))
+    memset(&after, 0, sizeof after);
+    if (!fresh) {
+        st = calfit_compare(f, r->x, &after, e);
+        if (st)
+            return st;
+    }
+    if (cal_compare_files(f, fresh ? fresh : &after, dir, "after", P, c, k->a->plots, k->err,
+                          k->a->quiet))
         st = td_fail(e, TD_ERR_IO, "the comparison after could not be written");
-    cmp_result_free(&after);
+    if (!fresh)
+        cmp_result_free(&after);
     return st;
 }
 
@@ -1265,7 +1294,7 @@ static int cmd_calibrate(const cli_args *a, const volatile int *intr, FILE *out,
     if (!st)
         st = model_create(&P->c, c, &m, &e);
     const calfit_options fo = {.jobs = a->jobs, .progress = cal_progress, .improved = cal_improved,
-                               .callback_ctx = &k, .interrupt = intr};
+                               .callback_ctx = &k, .interrupt = intr, .fresh = 1};
     if (!st)
         st = calfit_create(cc, c, m, &fo, &f, &e);
     k.f = f;
