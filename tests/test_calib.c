@@ -2,8 +2,8 @@
  * linear least-squares solution and its textbook standard errors, a nonlinear model whose
  * reported standard errors are checked against the spread of the estimates over noise seeds,
  * a product of two parameters that the data cannot separate, bounds, log scale, seeds,
- * interrupts, resumes, Huber's loss against an outlier, bad points, the callbacks, the input
- * checks, and the eigensolver and t quantile underneath. */
+ * interrupts, resumes, Huber's loss against an outlier, bad points, the callbacks, the
+ * recheck of the best point, the input checks, and the eigensolver and t quantile underneath. */
 #include "tdtest.h"
 
 #include "tdsim/calib.h"
@@ -342,6 +342,79 @@ static void test_linear_least_squares(void **state)
     assert_true(R->evaluations <= R->planned);
     assert_int_equal(R->jacobian_evaluations, 6); /* central: 2n, the center is known */
     calib_free(c);
+}
+
+/* The recheck: residuals at the best point 1.37 times the optimiser's (a re-evaluation of the
+ * same point with a larger misfit, as a calibration's fresh run may give), so chi2_recheck =
+ * 1.37^2 chi2, s^2 = chi2_recheck / dof and every standard error 1.37 times the fit's without
+ * it (the covariance is s^2 (J^T J)^-1 with the same J); a recheck that fails leaves s^2 as
+ * it was and says why.  The fits are the same computation, so they agree to rounding (1e-12);
+ * the standard errors pass through the eigen-decomposition (1e-9).  What could be wrong: s^2 still from the chain's residuals, the
+ * recheck run at another point, its failure failing the calibration. */
+static int recheck_calls;
+
+static td_status recheck_scaled(void *ctx, int worker, const double *x, double *r, td_error *err)
+{
+    recheck_calls++;
+    assert_int_equal(worker, 0);
+    td_status st = residuals(ctx, worker, x, r, err);
+    const problem *P = ctx;
+    for (size_t i = 0; i < P->m; i++)
+        r[i] *= 1.37;
+    return st;
+}
+
+static td_status recheck_fails(void *ctx, int worker, const double *x, double *r, td_error *err)
+{
+    (void)ctx, (void)worker, (void)x, (void)r;
+    recheck_calls++;
+    return td_fail(err, TD_ERR_SOLVER, "the recheck's search did not converge");
+}
+
+static void test_recheck(void **state)
+{
+    (void)state;
+    problem P;
+    const double truth[3] = {0.7385, -1.2317, 0.3129};
+    make_data(&P, QUAD, 23, truth, -2.1, 0.2137, 0.05, 3);
+    const calib_param p[3] = {par("a", -10, 10, 0.3), par("b", -10, 10, -0.1),
+                              par("c", -5, 5, 1.1)};
+    calib_options o;
+    calib_options_default(&o);
+    o.xtol_rel = 1e-12;
+    o.maxeval = 3000;
+    calib *c0 = fit(&P, p, 3, &o, TD_OK);
+    const calib_result *R0 = calib_get_result(c0);
+    assert_false(R0->have_recheck);
+    assert_true(isnan(R0->chi2_recheck));
+    recheck_calls = 0;
+    o.recheck = recheck_scaled;
+    calib *c1 = fit(&P, p, 3, &o, TD_OK);
+    const calib_result *R1 = calib_get_result(c1);
+    assert_int_equal(recheck_calls, 1);
+    assert_true(R1->have_recheck && R1->have_stats);
+    assert_rel(R1->chi2, R0->chi2, 1e-12); /* the same fit */
+    assert_rel(R1->chi2_recheck, 1.37 * 1.37 * R1->chi2, 1e-12);
+    assert_rel(R1->s2, R1->chi2_recheck / R1->dof, 1e-12);
+    for (size_t i = 0; i < P.m; i++)
+        assert_rel(R1->recheck_residuals[i], 1.37 * R1->residuals[i], 1e-12);
+    for (int j = 0; j < 3; j++) {
+        assert_rel(R1->x[j], R0->x[j], 1e-12);
+        assert_rel(R1->std_error[j], 1.37 * R0->std_error[j], 1e-9);
+    }
+    recheck_calls = 0;
+    o.recheck = recheck_fails;
+    calib *c2 = fit(&P, p, 3, &o, TD_OK);
+    const calib_result *R2 = calib_get_result(c2);
+    assert_int_equal(recheck_calls, 1);
+    assert_false(R2->have_recheck);
+    assert_true(isnan(R2->chi2_recheck));
+    assert_non_null(strstr(R2->recheck_msg, "did not converge"));
+    assert_rel(R2->s2, R2->chi2 / R2->dof, 1e-12);
+    assert_rel(R2->std_error[1], R0->std_error[1], 1e-9);
+    calib_free(c0);
+    calib_free(c1);
+    calib_free(c2);
 }
 
 /* y = a exp(-b t) + c, 40 points, sigma known, 20 noise seeds: the truth lies within 2 reported
@@ -1158,6 +1231,7 @@ int main(void)
         cmocka_unit_test(test_t_quantile),
         cmocka_unit_test(test_eigen),
         cmocka_unit_test(test_linear_least_squares),
+        cmocka_unit_test(test_recheck),
         cmocka_unit_test(test_nonlinear_seeds),
         cmocka_unit_test(test_product_not_identifiable),
         cmocka_unit_test(test_dependency_groups),
