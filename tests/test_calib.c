@@ -349,8 +349,9 @@ static void test_linear_least_squares(void **state)
  * 1.37^2 chi2, s^2 = chi2_recheck / dof and every standard error 1.37 times the fit's without
  * it (the covariance is s^2 (J^T J)^-1 with the same J); a recheck that fails leaves s^2 as
  * it was and says why.  The fits are the same computation, so they agree to rounding (1e-12);
- * the standard errors pass through the eigen-decomposition (1e-9).  What could be wrong: s^2 still from the chain's residuals, the
- * recheck run at another point, its failure failing the calibration. */
+ * the standard errors pass through the eigen-decomposition (1e-9).  What could be wrong: s^2
+ * still from the chain's residuals, the recheck run at another point, its failure failing the
+ * calibration. */
 static int recheck_calls;
 
 static td_status recheck_scaled(void *ctx, int worker, const double *x, double *r, td_error *err)
