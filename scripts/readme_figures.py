@@ -1001,20 +1001,23 @@ def figures(R, eng, cyl, summ):
         % (f(sb[("motored", "fixed")]["ms"], 1), f(sb[("motored", "adaptive")]["ms"], 1),
            f(sb[("fired", "fixed")]["ms"], 1), f(sb[("fired", "adaptive")]["ms"], 1))])
 
-    st = R["steps"]
-    near = sum(w[6] for w in st["windows"] if w[0] >= 90 or w[1] <= 10)
-    far = sum(w[6] for w in st["windows"] if 30 <= w[0] and w[1] <= 90)
+    sa = R["steps"]
+    near = sum(w[6] for w in sa["windows"] if w[0] >= 90 or w[1] <= 10)
+    far = sum(w[6] for w in sa["windows"] if 30 <= w[0] and w[1] <= 90)
     C.append(("the step anatomy's steps are the solver's (%d against %d)"
-              % (st["accepted"], st["counted"]), st["accepted"] == st["counted"]))
+              % (sa["accepted"], sa["counted"]), sa["accepted"] == sa["counted"]))
     C.append(("more than half of the nominal step's RHS evaluations fall in the 40 deg around "
               "a firing TDC (%.1f %%)" % near, near > 50))
     C.append(("the 60 deg in the middle of the firing interval take less than a third of them "
               "(%.1f %%)" % far, far < 100 / 3))
+    mid_h = min(w[5] for w in sa["windows"] if 30 <= w[0] and w[1] <= 90)
+    C.append(("the middle of the firing interval steps at no less than 3/4 of max_step_deg = 2 "
+              "(its smallest mean step %.3f deg)" % mid_h, mid_h >= 1.5))
     F["steps_near_tdc"] = f(near, 0)
     F["steps_middle"] = f(far, 0)
     B["steps"] = "\n".join([
         computed, "", "```", "$ tdsim bench cases/load_step_10_75.ini --steps", "..."]
-        + st["lines"] + ["```"])
+        + sa["lines"] + ["```"])
 
     # -------------------------------------------------------------- tests
     t = R["tests"]
@@ -1582,9 +1585,24 @@ def diagnosis_blocks(R, C, measured):
     F["dg_traces6_first"] = re.search(r"^verdict: (.*)$", R["traces6"], re.M).group(1)
     C.append(("diagnosis: the hidden effect ranks first on at least 9 in 10 of the sets",
               10 * ok >= 9 * n))
-    C.append(("diagnosis: the one set missed is the small boost leak of a single step "
-              "(boost_leak6_small_step), its twin with two steps not", missed ==
-              ["boost_leak6_small_step"]))
+    C.append(("diagnosis: a set missed can only be the small boost leak of a single step "
+              "(boost_leak6_small_step), its twin with two steps not (missed: %s)"
+              % (", ".join(missed) or "none"), set(missed) <= {"boost_leak6_small_step"}))
+    small = [out for m, out, _, _ in R["sets"] if m["set"] == "boost_leak6_small_step"]
+    small_rs = [rs for m, _, _, rs in R["sets"] if m["set"] == "boost_leak6_small_step"]
+    vs = re.search(r"^verdict: boost_leak: significant \(p = ([\d.e+-]+), level [\d.]+, "
+                   r"Bonferroni over (\d+) candidates\)", small[0], re.M) if small else None
+    if missed:
+        F["dg_small_leak"] = ("the one missed is the small boost leak of a single load step, "
+                              "which over all the candidates is not significant")
+    elif vs:
+        F["dg_small_leak"] = ("the least clear is the small boost leak of a single load step, "
+                              "significant at p = %s after Bonferroni's correction over %s "
+                              "candidates, with `%s` (%s) behind it"
+                              % (vs.groups() + (small_rs[0][1]["candidate"],
+                                                small_rs[0][1]["verdict"])))
+    else:
+        raise Missing("diagnosis: boost_leak6_small_step neither missed nor significant")
     C.append(("diagnosis: the sets without anything hidden give no significant candidate",
               all(rs[0]["verdict"] != "significant" for m, _, _, rs in R["sets"]
                   if not m["candidate"])))
