@@ -397,6 +397,12 @@ def run_all():
     R["rss"] = R["bench"][0]["rss"]
     out, _, _, _ = tdsim(["bench", "cases/load_step_10_75.ini", "--steps"], "bench_steps")
     R["steps"] = parse_steps(out)
+    R["knobs"] = []
+    for key, val in KNOBS:
+        name = "bench_knob_%s_%s" % (key.split(".")[1], val)
+        out, _, _, _ = tdsim(["bench", "cases/load_step_10_75.ini", "--reference", "--set",
+                              "%s=%s" % (key, val)], name)
+        R["knobs"].append((key, val, parse_bench(out, "this", name), parse_deviation(out, name)))
     R["single_bench"] = {}
     for case in ("motored", "fired"):
         for scheme in ("fixed", "adaptive"):
@@ -451,6 +457,22 @@ def parse_bench(text, who, what):
             "ncyl": int(m2.group(5)), "share": float(m2.group(6))}
 
 
+def parse_deviation(text, what):
+    """The line `tdsim bench --reference` prints: the largest deviation from the reference."""
+    m = re.search(r"^deviation from the 1/16 deg RK4 reference \(([\d.]+) s\): largest ([\d.]+) % "
+                  r"\((\S+), cycle (\d+)\); events ([\d.]+) deg \((\S+)\), ([\d.]+) ms \((\S+)\)",
+                  text, re.M)
+    if not m:
+        raise Missing("%s: no deviation line of tdsim bench --reference" % what)
+    dv = m.groups()
+    return {"pct": float(dv[1]), "col": dv[2], "cycle": int(dv[3]), "deg": float(dv[4]),
+            "deg_col": dv[5], "ms": float(dv[6]), "ms_col": dv[7]}
+
+
+KNOBS = [("solver.rtol", "1e-4"), ("solver.rtol", "2e-4"), ("solver.rtol", "5e-4"),
+         ("solver.atol_scale", "1e-4")]
+
+
 def parse_make_bench(text, what):
     """What scripts/bench.sh prints (make bench): see its header for the five parts."""
     def grab(pat, n=1):
@@ -464,10 +486,7 @@ def parse_make_bench(text, what):
          "this": parse_bench(nominal, "this", what)}
     up = grab(r"^speed-up against the baseline: ([\d.]+) x end to end, ([\d.]+) x transient", 2)
     r["speedup_total"], r["speedup_transient"] = float(up[0]), float(up[1])
-    dv = grab(r"^deviation from the 1/16 deg RK4 reference \(([\d.]+) s\): largest ([\d.]+) % "
-              r"\((\S+), cycle (\d+)\); events ([\d.]+) deg \((\S+)\), ([\d.]+) ms \((\S+)\)", 8)
-    r["dev"] = {"pct": float(dv[1]), "col": dv[2], "cycle": int(dv[3]), "deg": float(dv[4]),
-                "deg_col": dv[5], "ms": float(dv[6]), "ms_col": dv[7]}
+    r["dev"] = parse_deviation(nominal, what)
     sd = grab(r"^steady state: (\d+) cycle evaluations cold, (\d+) warm \(from (\S+)\), (\d+) "
               r"by plain relaxation", 4)
     r["steady"] = {"cold": int(sd[0]), "warm": int(sd[1]), "from": sd[2], "plain": int(sd[3])}
@@ -1013,6 +1032,27 @@ def figures(R, eng, cyl, summ):
     mid_h = min(w[5] for w in sa["windows"] if 30 <= w[0] and w[1] <= 90)
     C.append(("the middle of the firing interval steps at no less than 3/4 of max_step_deg = 2 "
               "(its smallest mean step %.3f deg)" % mid_h, mid_h >= 1.5))
+    base = best["this"]
+    krows = [["the default (rtol 5e-5, atol_scale 1e-5)", "%d / %d" % (base["steps"], base["rhs"]),
+              "100 %", "%s %% (%s)" % (f(best["dev"]["pct"], 3), best["dev"]["col"])]]
+    for key, val, kb, kd in R["knobs"]:
+        krows.append(["`%s = %s`" % (key, val), "%d / %d" % (kb["steps"], kb["rhs"]),
+                      "%s %%" % f(100.0 * kb["rhs"] / base["rhs"], 0),
+                      "%s %% (%s)" % (f(kd["pct"], 3), kd["col"])])
+    B["knobs"] = "\n".join([computed, "", table(["nominal step, 80 cycles", "steps / RHS per cycle",
+                                                 "RHS against the default",
+                                                 "largest deviation from the 1/16° reference"],
+                                                krows)])
+    worst = max(100.0 * kb["rhs"] / base["rhs"] for _, _, kb, _ in R["knobs"])
+    least = min(100.0 * kb["rhs"] / base["rhs"] for _, _, kb, _ in R["knobs"])
+    ten = [kb for key, val, kb, _ in R["knobs"] if key == "solver.rtol" and val == "5e-4"]
+    C.append(("a tolerance ten times looser saves less than a quarter of the RHS evaluations "
+              "(%.0f %% left)" % (100.0 * ten[0]["rhs"] / base["rhs"]),
+              ten and 100.0 * ten[0]["rhs"] / base["rhs"] > 75))
+    C.append(("every looser setting in the table exceeds the 0.1 % deviation, the default does "
+              "not", best["dev"]["pct"] < 0.1 and all(kd["pct"] > 0.1 for _, _, _, kd in R["knobs"])))
+    F["knob_rhs_least"] = f(least, 0)
+    F["knob_rhs_most"] = f(worst, 0)
     F["steps_near_tdc"] = f(near, 0)
     F["steps_middle"] = f(far, 0)
     B["steps"] = "\n".join([
