@@ -24,12 +24,14 @@ struct rkc {
     double *atol, *scale;
     unsigned char *passive;      /* no active state's rate depends on these (n flags) */
     int *weigh_by;               /* n indices, or NULL: none is weighed by another */
+    int n_weighed, *wi, *wj;     /* the weighed states and their weighing states, compactly */
     double t, h;                 /* current point, next step size (0: to be chosen) */
     double *y, *fy;              /* state and F(y) at t */
     int fy_ok;
     double t_prev;               /* start of the last accepted step */
     double *y_prev, *f_prev;     /* its state and F there (dense output) */
     double *yj, *yjm1, *yjm2, *ftmp, *v; /* stages, a work vector, the power iteration's vector */
+    double *q;                   /* the error estimate's weighted components */
     double rho;                  /* spectral radius estimate, 1/time */
     int rho_age;                 /* accepted steps since the last estimate (-1: none yet) */
     int have_v;
@@ -55,7 +57,7 @@ td_status rkc_create(int n, rkc_rhs_fn f, void *user, const rkc_config *c, doubl
     r->user = user;
     r->c = *c;
     double **vecs[] = {&r->atol, &r->scale, &r->y, &r->fy, &r->y_prev, &r->f_prev,
-                       &r->yj, &r->yjm1, &r->yjm2, &r->ftmp, &r->v};
+                       &r->yj, &r->yjm1, &r->yjm2, &r->ftmp, &r->v, &r->q};
     for (size_t i = 0; i < sizeof vecs / sizeof vecs[0]; i++)
         if (!(*vecs[i] = calloc((size_t)n, sizeof(double)))) {
             rkc_free(r);
@@ -69,7 +71,10 @@ td_status rkc_create(int n, rkc_rhs_fn f, void *user, const rkc_config *c, doubl
         memcpy(r->passive, c->passive, (size_t)n);
     r->c.passive = r->passive;
     if (c->weigh_by) {
-        if (!(r->weigh_by = malloc((size_t)n * sizeof *r->weigh_by))) {
+        r->weigh_by = malloc((size_t)n * sizeof *r->weigh_by);
+        r->wi = malloc((size_t)n * sizeof *r->wi);
+        r->wj = malloc((size_t)n * sizeof *r->wj);
+        if (!r->weigh_by || !r->wi || !r->wj) {
             rkc_free(r);
             return td_fail(err, TD_ERR_NOMEM, "rkc: out of memory");
         }
@@ -81,6 +86,10 @@ td_status rkc_create(int n, rkc_rhs_fn f, void *user, const rkc_config *c, doubl
                                "rkc: state %d is weighed by state %d, which has no scale", i, j);
             }
             r->weigh_by[i] = j < 0 ? -1 : j;
+            if (j >= 0) {
+                r->wi[r->n_weighed] = i;
+                r->wj[r->n_weighed++] = j;
+            }
         }
     }
     r->c.weigh_by = r->weigh_by;
@@ -103,6 +112,9 @@ void rkc_free(rkc *r)
     free(r->atol);
     free(r->passive);
     free(r->weigh_by);
+    free(r->wi);
+    free(r->wj);
+    free(r->q);
     free(r->scale);
     free(r->y);
     free(r->fy);
@@ -178,34 +190,41 @@ static int estimate_rho(rkc *r)
 
 /* The weighted RMS norm of the step's error estimate (Sommeijer et al. 1997)
  *   e = 0.8 (y_n - y_n+1) + 0.4 h (F_n + F_n+1)
- * against the tolerances at y_n and y_n+1, each component formed and weighed in one pass (a
- * weighed-by state's share as in rkc.h); *imax receives the component with the largest weighted
- * error. */
+ * against the tolerances at y_n and y_n+1, then the weighed-by states' shares (rkc.h); imax
+ * (NULL: not wanted) receives the component with the largest weighted error.  The passes are
+ * branch-free over the components so that the compiler can vectorise the first; the sum keeps
+ * the components' order. */
 static double error_norm(const rkc *r, double h, int *imax)
 {
+    const int n = r->n;
     const double *y0 = r->y, *y1 = r->yj, *f0 = r->fy, *f1 = r->ftmp;
     const double *atol = r->atol, rtol = r->c.rtol;
-    double s = 0, qmax = -1;
-    int im = -1;
-    for (int i = 0; i < r->n; i++) {
+    double *restrict q = r->q;
+    for (int i = 0; i < n; i++) {
         const double e = 0.8 * (y0[i] - y1[i]) + 0.4 * h * (f0[i] + f1[i]);
         const double a = fabs(y0[i]), b = fabs(y1[i]);
-        const double w = atol[i] + rtol * (a > b ? a : b);
-        double q = e / w;
-        if (r->weigh_by && r->weigh_by[i] >= 0) {
-            const int j = r->weigh_by[i];
-            const double f = fabs(y1[j]) / r->scale[j];
-            if (f < 1)
-                q *= f;
-        }
-        if (q * q > qmax) {
-            qmax = q * q;
-            im = i;
-        }
-        s += q * q;
+        q[i] = e / (atol[i] + rtol * (a > b ? a : b));
     }
-    *imax = im;
-    return sqrt(s / r->n);
+    for (int k = 0; k < r->n_weighed; k++) {
+        const int j = r->wj[k];
+        const double f = fabs(y1[j]) / r->scale[j];
+        if (f < 1)
+            q[r->wi[k]] *= f;
+    }
+    double s = 0;
+    for (int i = 0; i < n; i++)
+        s += q[i] * q[i];
+    if (imax) {
+        double qmax = -1;
+        int im = -1;
+        for (int i = 0; i < n; i++)
+            if (q[i] * q[i] > qmax) {
+                qmax = q[i] * q[i];
+                im = i;
+            }
+        *imax = im;
+    }
+    return sqrt(s / n);
 }
 
 /* A first step from the size of F relative to the tolerances. */
@@ -341,8 +360,8 @@ int rkc_step(rkc *r, double t_stop, double *t, double *y, char *msg, size_t mn)
             r->rho_age = RKC_RHO_EVERY; /* and a fresh estimate with the next step */
             continue;
         }
-        int imax;
-        const double e = error_norm(r, h, &imax);
+        int imax = -1;
+        const double e = error_norm(r, h, r->c.on_attempt ? &imax : NULL);
         if (r->c.on_attempt)
             r->c.on_attempt(r->c.attempt_user, r->t, h, s, e, imax, e <= 1);
         if (!(e <= 1)) {
