@@ -21,8 +21,15 @@
 #   make readme-figures  rerun the commands README.md quotes and rewrite its figures
 #                   (scripts/readme_figures.py; a few minutes; not part of make check)
 #   make clean
+#   ARCH=           (with any of them) a build for any processor of the architecture, not only
+#                   this one (the default, ARCH=-march=native)
 
 CC      ?= gcc
+# tdsim is built on the machine that runs it: the compiler may use all of that processor's
+# instructions and tune for it (the results are the same to the bit: ISO C keeps every
+# operation's rounding, no contraction into fused multiply-adds).  ARCH= builds for any
+# processor of the architecture.
+ARCH    ?= -march=native
 SAN     ?= 0
 WERROR  ?= 1
 V       ?= 0
@@ -38,7 +45,7 @@ ifeq ($(SAN),1)
   LDSAN   := -fsanitize=address,undefined
 else
   BUILD   := build
-  OPT     := -O2 -g -fvect-cost-model=dynamic
+  OPT     := -O2 -g $(ARCH) -fvect-cost-model=dynamic
   LDSAN   :=
 endif
 
@@ -60,11 +67,19 @@ TEST_BIN := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 TEST_COMMON_SRC := $(wildcard tests/support/*.c)
 TEST_COMMON_OBJ := $(patsubst tests/%.c,$(BUILD)/tobj/%.o,$(TEST_COMMON_SRC))
 
+# The compiler and its flags, recorded: an object built with other ones (make ARCH=, WERROR=0,
+# another CC) is rebuilt instead of being linked with the new ones.
+BUILD_FLAGS := $(BUILD)/flags
+BUILD_FLAGS_NOW := $(CC) $(CPPFLAGS) $(CFLAGS)
+ifneq ($(BUILD_FLAGS_NOW),$(shell cat $(BUILD_FLAGS) 2>/dev/null))
+  $(shell mkdir -p $(BUILD) && printf '%s\n' '$(BUILD_FLAGS_NOW)' > $(BUILD_FLAGS))
+endif
+
 .PHONY: all check run bench bench-compare bench-calibrate bench-diagnose deps clean fuzz fuzz-run readme-figures
 .SECONDARY:
 all: $(BUILD)/tdsim
 
-$(BUILD)/obj/%.o: src/%.c
+$(BUILD)/obj/%.o: src/%.c $(BUILD_FLAGS)
 	@mkdir -p $(dir $@)
 	@echo "CC $<"
 	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
@@ -78,7 +93,7 @@ $(BUILD)/tdsim: $(BUILD)/obj/app/main.o $(BUILD)/libtdsim.a
 	@echo "LD $@"
 	$(Q)$(CC) $(LDSAN) -o $@ $^ $(LDLIBS)
 
-$(BUILD)/tobj/%.o: tests/%.c
+$(BUILD)/tobj/%.o: tests/%.c $(BUILD_FLAGS)
 	@mkdir -p $(dir $@)
 	@echo "CC $<"
 	$(Q)$(CC) $(CPPFLAGS) -Itests/support $(CFLAGS) -c $< -o $@
