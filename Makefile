@@ -23,6 +23,7 @@
 #   make clean
 #   ARCH=           (with any of them) a build for any processor of the architecture, not only
 #                   this one (the default, ARCH=-march=native)
+#   LTO=            without link-time optimisation of the executable
 
 CC      ?= gcc
 # tdsim is built on the machine that runs it: the compiler may use all of that processor's
@@ -30,6 +31,10 @@ CC      ?= gcc
 # operation's rounding, no contraction into fused multiply-adds).  ARCH= builds for any
 # processor of the architecture.
 ARCH    ?= -march=native
+# The executable is optimised as one program (link-time optimisation: the small functions of
+# one submodel inlined into another's); the library's objects carry machine code as well, for
+# the tests and for programs that link libtdsim.a without it.  LTO= turns it off.
+LTO     ?= -flto=auto -ffat-lto-objects
 SAN     ?= 0
 WERROR  ?= 1
 V       ?= 0
@@ -45,8 +50,9 @@ ifeq ($(SAN),1)
   LDSAN   := -fsanitize=address,undefined
 else
   BUILD   := build
-  OPT     := -O2 -g $(ARCH) -fvect-cost-model=dynamic
+  OPT     := -O2 -g $(ARCH) -fvect-cost-model=dynamic $(LTO)
   LDSAN   :=
+  LDEXE   := $(OPT)
 endif
 
 WARN := -Wall -Wextra -Wshadow -Wpedantic -Wstrict-prototypes -Wmissing-prototypes \
@@ -91,7 +97,7 @@ $(BUILD)/libtdsim.a: $(LIB_OBJ)
 
 $(BUILD)/tdsim: $(BUILD)/obj/app/main.o $(BUILD)/libtdsim.a
 	@echo "LD $@"
-	$(Q)$(CC) $(LDSAN) -o $@ $^ $(LDLIBS)
+	$(Q)$(CC) $(LDSAN) $(LDEXE) -o $@ $^ $(LDLIBS)
 
 $(BUILD)/tobj/%.o: tests/%.c $(BUILD_FLAGS)
 	@mkdir -p $(dir $@)
@@ -155,7 +161,7 @@ bench: $(BUILD)/tdsim
 # library example is compiled with the project's own flags.  Timings need the optimised build.
 readme-figures: build/tdsim build/libtdsim.a
 	@test "$(SAN)" = 0 || { echo "make readme-figures: not with SAN=1 (it measures timings)"; exit 1; }
-	TDSIM_CC='$(CC)' TDSIM_CFLAGS='$(CPPFLAGS) -std=c11 $(OPT) $(WARN)' TDSIM_LDLIBS='$(LDLIBS)' \
+	TDSIM_CC='$(CC)' TDSIM_CFLAGS='$(CPPFLAGS) -std=c11 $(filter-out $(LTO),$(OPT)) $(WARN)' TDSIM_LDLIBS='$(LDLIBS)' \
 	    python3 scripts/readme_figures.py
 
 bench-compare: $(BUILD)/tdsim
