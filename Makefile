@@ -117,10 +117,15 @@ $(BUILD)/tests/test_html: TEST_LIBS = -lpng
 # Tests run from the project root so that data/, cases/ and tests/data/ resolve.
 # The CLI tests use the executable, so it is a prerequisite.  Then the fuzz smoke pass: the
 # harness built with the normal compiler (and the sanitizers under SAN=1) reads every file of
-# tests/fuzz/corpus/ and fixed mutations of each, each in a child under a time limit.
+# tests/fuzz/corpus/ and fixed mutations of each, each in a child under a time limit.  Last,
+# the executable against a portable build without link-time optimisation: the same results to
+# the bit (scripts/same_results.sh; not under SAN=1, whose build is another).
 check: $(BUILD)/tdsim $(TEST_BIN) $(BUILD)/tdfuzz
 	@TDSIM_BIN=$(BUILD)/tdsim sh scripts/run_tests.sh $(TEST_BIN)
 	@$(BUILD)/tdfuzz --smoke tests/fuzz/corpus $(BUILD)/fuzz/smoke
+ifneq ($(SAN),1)
+	@sh scripts/same_results.sh $(BUILD)/tdsim
+endif
 
 # (mutations are written 4 directories below the root, like the corpus, so includes resolve)
 $(BUILD)/tdfuzz: $(BUILD)/tobj/fuzz/tdfuzz.o $(BUILD)/libtdsim.a
