@@ -102,7 +102,7 @@ $(BUILD)/tdsim: $(BUILD)/obj/app/main.o $(BUILD)/libtdsim.a
 $(BUILD)/tobj/%.o: tests/%.c $(BUILD_FLAGS)
 	@mkdir -p $(dir $@)
 	@echo "CC $<"
-	$(Q)$(CC) $(CPPFLAGS) -Itests/support $(CFLAGS) -c $< -o $@
+	$(Q)$(CC) $(CPPFLAGS) -Itests/support $(filter-out $(LTO),$(CFLAGS)) -c $< -o $@
 
 $(BUILD)/tests/%: $(BUILD)/tobj/%.o $(TEST_COMMON_OBJ) $(BUILD)/libtdsim.a
 	@mkdir -p $(dir $@)
