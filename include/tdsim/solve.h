@@ -131,8 +131,11 @@ typedef struct steady_result {
 
 /* Find x = G(x) for n unknowns from the guess in x (overwritten with the solution); scale
  * as in solve_create.  p->method selects Anderson-accelerated (KINSOL) or plain relaxation.
- * Accelerated: warm-up plain cycles, then KINSOL rounds; each round's answer is verified by one
- * more evaluation (accepted as the new base); a round whose extrapolation the map cannot
+ * Accelerated: warm-up plain cycles, then KINSOL rounds.  A round whose last evaluated point
+ * meets tol ends the search there (that point is the answer and its evaluation the last run;
+ * KINSOL's own answer, one extrapolation further, is not evaluated); otherwise the round's
+ * answer is verified by one more evaluation (accepted as the new base); a round whose
+ * extrapolation the map cannot
  * evaluate (an unphysical state) is abandoned for a plain step from the last good point and
  * the next round is damped. */
 td_status steady_solve(int n, steady_map_fn G, steady_accept_fn accept, void *user, double *x,

@@ -454,7 +454,8 @@ typedef struct fp_ctx {
     void *user;
     const double *scale;
     int evals;
-    double last_resid;
+    double last_resid; /* the raw map's residual at the last point evaluated ... */
+    double *xlast;     /* ... and that point (NULL: not kept) */
     td_status st;
     td_error *err;
     char kmsg[512];
@@ -478,6 +479,8 @@ static int fp_func(N_Vector u, N_Vector g, void *data)
             r = d;
     }
     c->last_resid = r;
+    if (c->xlast)
+        memcpy(c->xlast, x, (size_t)c->n * sizeof *x);
     if (c->beta < 1) /* the damped map: the same fixed point, a shorter step */
         for (int i = 0; i < c->n; i++)
             gx[i] = x[i] + c->beta * (gx[i] - x[i]);
@@ -578,7 +581,7 @@ static td_status kinsol_round(fp_ctx *c, double *x, const steady_params *p, int 
         st = td_fail(c->err, TD_ERR_SOLVER, "steady: setting up KINSOL failed: %s", c->kmsg);
         goto out;
     }
-    KINSol(kmem, u, KIN_FP, us, fs); /* success or not, the caller verifies the answer */
+    KINSol(kmem, u, KIN_FP, us, fs); /* success or not, the caller checks the answer */
     if (c->st == TD_ERR_SOLVER || c->st == TD_ERR_PHYSICS) {
         *failed = 1; /* an extrapolated point the model cannot run */
         c->st = TD_OK;
@@ -623,9 +626,11 @@ td_status steady_solve(int n, steady_map_fn G, steady_accept_fn acc, void *user,
     }
     double *gx = malloc((size_t)n * sizeof *gx);
     double *xgood = malloc((size_t)n * sizeof *xgood);
-    if (!gx || !xgood) {
+    c.xlast = malloc((size_t)n * sizeof *c.xlast);
+    if (!gx || !xgood || !c.xlast) {
         free(gx);
         free(xgood);
+        free(c.xlast);
         return td_fail(err, TD_ERR_NOMEM, "steady: out of memory");
     }
     td_status st = TD_OK;
@@ -651,7 +656,8 @@ td_status steady_solve(int n, steady_map_fn G, steady_accept_fn acc, void *user,
         }
         if (c.evals >= p->max_cycles)
             break;
-        /* an Anderson round, then one verifying evaluation from its answer */
+        /* an Anderson round, then (unless its last evaluation met tol) one verifying
+         * evaluation from its answer */
         memcpy(xgood, x, (size_t)n * sizeof *x);
         int failed;
         int left = p->max_cycles - c.evals;
@@ -659,6 +665,7 @@ td_status steady_solve(int n, steady_map_fn G, steady_accept_fn acc, void *user,
             warm = left;
             continue;
         }
+        c.last_resid = INFINITY; /* no point of this round evaluated yet */
         if ((st = kinsol_round(&c, x, p, depth, left < round_len ? left : round_len, damping,
                                &failed)))
             goto out;
@@ -667,6 +674,16 @@ td_status steady_solve(int n, steady_map_fn G, steady_accept_fn acc, void *user,
             damping = damping > 0.3 ? damping * 0.5 : damping;
             warm = 2;
             continue;
+        }
+        if (c.last_resid < p->tol) {
+            /* the round's last evaluation already meets the tolerance (KINSOL stops on it and
+             * returns the next, extrapolated point, unevaluated): that point is the answer, its
+             * evaluation the last run, so no verifying cycle is needed */
+            memcpy(x, c.xlast, (size_t)n * sizeof *x);
+            accept(&c);
+            res->residual = c.last_resid;
+            res->converged = 1;
+            break;
         }
         if (c.evals >= p->max_cycles)
             break;
@@ -701,6 +718,7 @@ out:
     res->evals = c.evals;
     free(gx);
     free(xgood);
+    free(c.xlast);
     if (!st && !res->converged)
         st = td_fail(err, TD_ERR_SOLVER,
                      "steady state not found after %d cycle evaluations (residual %.3g > tol "
