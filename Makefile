@@ -23,7 +23,7 @@
 #   make clean
 #   ARCH=           (with any of them) a build for any processor of the architecture, not only
 #                   this one (the default, ARCH=-march=native)
-#   LTO=            without link-time optimisation of the executable
+#   LTO=            the executable without link-time optimisation (from libtdsim.a)
 
 CC      ?= gcc
 # tdsim is built on the machine that runs it: the compiler may use all of that processor's
@@ -32,9 +32,9 @@ CC      ?= gcc
 # processor of the architecture.
 ARCH    ?= -march=native
 # The executable is optimised as one program (link-time optimisation: the small functions of
-# one submodel inlined into another's); the library's objects carry machine code as well, for
-# the tests and for programs that link libtdsim.a without it.  LTO= turns it off.
-LTO     ?= -flto=auto -ffat-lto-objects
+# one submodel inlined into another's), from its own objects (build/lto/); libtdsim.a and the
+# tests are built as usual.  LTO= turns it off.
+LTO     ?= -flto=auto
 SAN     ?= 0
 WERROR  ?= 1
 V       ?= 0
@@ -50,9 +50,9 @@ ifeq ($(SAN),1)
   LDSAN   := -fsanitize=address,undefined
 else
   BUILD   := build
-  OPT     := -O2 -g $(ARCH) -fvect-cost-model=dynamic $(LTO)
+  OPT     := -O2 -g $(ARCH) -fvect-cost-model=dynamic
   LDSAN   :=
-  LDEXE   := $(OPT)
+  EXE_LTO := $(LTO)
 endif
 
 WARN := -Wall -Wextra -Wshadow -Wpedantic -Wstrict-prototypes -Wmissing-prototypes \
@@ -68,6 +68,7 @@ LDLIBS   := -lsundials_arkode -lsundials_kinsol -lsundials_nvecserial -lnlopt -l
 
 LIB_SRC  := $(filter-out src/app/main.c,$(wildcard src/*/*.c))
 LIB_OBJ  := $(patsubst src/%.c,$(BUILD)/obj/%.o,$(LIB_SRC))
+LTO_OBJ  := $(patsubst src/%.c,$(BUILD)/lto/%.o,$(LIB_SRC) src/app/main.c)
 TEST_SRC := $(wildcard tests/test_*.c)
 TEST_BIN := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 TEST_COMMON_SRC := $(wildcard tests/support/*.c)
@@ -76,7 +77,7 @@ TEST_COMMON_OBJ := $(patsubst tests/%.c,$(BUILD)/tobj/%.o,$(TEST_COMMON_SRC))
 # The compiler and its flags, recorded: an object built with other ones (make ARCH=, WERROR=0,
 # another CC) is rebuilt instead of being linked with the new ones.
 BUILD_FLAGS := $(BUILD)/flags
-BUILD_FLAGS_NOW := $(CC) $(CPPFLAGS) $(CFLAGS)
+BUILD_FLAGS_NOW := $(CC) $(CPPFLAGS) $(CFLAGS) $(EXE_LTO)
 ifneq ($(BUILD_FLAGS_NOW),$(shell cat $(BUILD_FLAGS) 2>/dev/null))
   $(shell mkdir -p $(BUILD) && printf '%s\n' '$(BUILD_FLAGS_NOW)' > $(BUILD_FLAGS))
 endif
@@ -95,14 +96,25 @@ $(BUILD)/libtdsim.a: $(LIB_OBJ)
 	@echo "AR $@"
 	$(Q)rm -f $@ && ar rcs $@ $^
 
-$(BUILD)/tdsim: $(BUILD)/obj/app/main.o $(BUILD)/libtdsim.a
+$(BUILD)/lto/%.o: src/%.c $(BUILD_FLAGS)
+	@mkdir -p $(dir $@)
+	@echo "CC $< (LTO)"
+	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) $(EXE_LTO) -c $< -o $@
+
+ifneq ($(EXE_LTO),)
+$(BUILD)/tdsim: $(LTO_OBJ) $(BUILD_FLAGS)
+	@echo "LD $@ (LTO)"
+	$(Q)$(CC) $(OPT) $(EXE_LTO) -o $@ $(LTO_OBJ) $(LDLIBS)
+else
+$(BUILD)/tdsim: $(BUILD)/obj/app/main.o $(BUILD)/libtdsim.a $(BUILD_FLAGS)
 	@echo "LD $@"
-	$(Q)$(CC) $(LDSAN) $(LDEXE) -o $@ $^ $(LDLIBS)
+	$(Q)$(CC) $(LDSAN) -o $@ $(BUILD)/obj/app/main.o $(BUILD)/libtdsim.a $(LDLIBS)
+endif
 
 $(BUILD)/tobj/%.o: tests/%.c $(BUILD_FLAGS)
 	@mkdir -p $(dir $@)
 	@echo "CC $<"
-	$(Q)$(CC) $(CPPFLAGS) -Itests/support $(filter-out $(LTO),$(CFLAGS)) -c $< -o $@
+	$(Q)$(CC) $(CPPFLAGS) -Itests/support $(CFLAGS) -c $< -o $@
 
 $(BUILD)/tests/%: $(BUILD)/tobj/%.o $(TEST_COMMON_OBJ) $(BUILD)/libtdsim.a
 	@mkdir -p $(dir $@)
@@ -166,7 +178,7 @@ bench: $(BUILD)/tdsim
 # library example is compiled with the project's own flags.  Timings need the optimised build.
 readme-figures: build/tdsim build/libtdsim.a
 	@test "$(SAN)" = 0 || { echo "make readme-figures: not with SAN=1 (it measures timings)"; exit 1; }
-	TDSIM_CC='$(CC)' TDSIM_CFLAGS='$(CPPFLAGS) -std=c11 $(filter-out $(LTO),$(OPT)) $(WARN)' TDSIM_LDLIBS='$(LDLIBS)' \
+	TDSIM_CC='$(CC)' TDSIM_CFLAGS='$(CPPFLAGS) -std=c11 $(OPT) $(WARN)' TDSIM_LDLIBS='$(LDLIBS)' \
 	    python3 scripts/readme_figures.py
 
 bench-compare: $(BUILD)/tdsim
@@ -184,4 +196,4 @@ deps:
 clean:
 	rm -rf build build-san
 
--include $(LIB_OBJ:.o=.d) $(BUILD)/obj/app/main.d $(TEST_COMMON_OBJ:.o=.d) $(patsubst $(BUILD)/tests/%,$(BUILD)/tobj/%.d,$(TEST_BIN)) $(BUILD)/tobj/fuzz/tdfuzz.d
+-include $(LIB_OBJ:.o=.d) $(LTO_OBJ:.o=.d) $(BUILD)/obj/app/main.d $(TEST_COMMON_OBJ:.o=.d) $(patsubst $(BUILD)/tests/%,$(BUILD)/tobj/%.d,$(TEST_BIN)) $(BUILD)/tobj/fuzz/tdfuzz.d
