@@ -131,10 +131,10 @@ typedef struct steady_result {
 
 /* Find x = G(x) for n unknowns from the guess in x (overwritten with the solution); scale
  * as in solve_create.  p->method selects Anderson-accelerated (KINSOL) or plain relaxation.
- * Accelerated: warm-up plain cycles, then KINSOL rounds.  A round whose last evaluated point
- * meets tol ends the search there (that point is the answer and its evaluation the last run;
- * KINSOL's own answer, one extrapolation further, is not evaluated); otherwise the round's
- * answer is verified by one more evaluation (accepted as the new base); a round whose
+ * Accelerated: warm-up plain cycles, then KINSOL rounds.  A round's answer is the last point
+ * it evaluated (accepted as the new base), its residual max |G(x) - x| / scale known from that
+ * evaluation: below tol, it is the solution (and its evaluation the last one run), else the next
+ * round starts from its image.  No point is evaluated twice in a row.  A round whose
  * extrapolation the map cannot
  * evaluate (an unphysical state) is abandoned for a plain step from the last good point and
  * the next round is damped. */

@@ -454,8 +454,10 @@ typedef struct fp_ctx {
     void *user;
     const double *scale;
     int evals;
+    int round_evals;   /* evaluations in the current round */
     double last_resid; /* the raw map's residual at the last point evaluated ... */
-    double *xlast;     /* ... and that point (NULL: not kept) */
+    double *xlast;     /* ... that point and the raw map's image of it (NULL: not kept) */
+    double *gxlast;
     td_status st;
     td_error *err;
     char kmsg[512];
@@ -479,8 +481,11 @@ static int fp_func(N_Vector u, N_Vector g, void *data)
             r = d;
     }
     c->last_resid = r;
-    if (c->xlast)
+    c->round_evals++;
+    if (c->xlast) {
         memcpy(c->xlast, x, (size_t)c->n * sizeof *x);
+        memcpy(c->gxlast, gx, (size_t)c->n * sizeof *gx);
+    }
     if (c->beta < 1) /* the damped map: the same fixed point, a shorter step */
         for (int i = 0; i < c->n; i++)
             gx[i] = x[i] + c->beta * (gx[i] - x[i]);
@@ -542,8 +547,9 @@ static double scaled_diff(int n, const double *a, const double *b, const double 
     return r;
 }
 
-/* One KINSOL Anderson round from x with at most maxit evaluations; x receives KINSOL's answer.
- * *failed is set if the map could not be evaluated at an extrapolated point.
+/* One KINSOL Anderson round from x with at most maxit evaluations; x receives KINSOL's answer
+ * (the last point it evaluated).  *failed is set if the map could not be evaluated at an
+ * extrapolated point.
  * Damping: KINSOL 6.4's own (KINSetDampingAA) starts a round at beta G(x0) instead of
  * x0 + beta (G(x0) - x0) — it scales the state itself, so that a held speed is halved — so the
  * round is run undamped on the damped map (1 - beta) x + beta G(x), which has the same fixed
@@ -627,10 +633,12 @@ td_status steady_solve(int n, steady_map_fn G, steady_accept_fn acc, void *user,
     double *gx = malloc((size_t)n * sizeof *gx);
     double *xgood = malloc((size_t)n * sizeof *xgood);
     c.xlast = malloc((size_t)n * sizeof *c.xlast);
-    if (!gx || !xgood || !c.xlast) {
+    c.gxlast = malloc((size_t)n * sizeof *c.gxlast);
+    if (!gx || !xgood || !c.xlast || !c.gxlast) {
         free(gx);
         free(xgood);
         free(c.xlast);
+        free(c.gxlast);
         return td_fail(err, TD_ERR_NOMEM, "steady: out of memory");
     }
     td_status st = TD_OK;
@@ -656,8 +664,8 @@ td_status steady_solve(int n, steady_map_fn G, steady_accept_fn acc, void *user,
         }
         if (c.evals >= p->max_cycles)
             break;
-        /* an Anderson round, then (unless its last evaluation met tol) one verifying
-         * evaluation from its answer */
+        /* an Anderson round; its answer is the last point it evaluated (KINSOL returns that
+         * point), whose residual and image are known: no cycle is run again to check it */
         memcpy(xgood, x, (size_t)n * sizeof *x);
         int failed;
         int left = p->max_cycles - c.evals;
@@ -665,7 +673,7 @@ td_status steady_solve(int n, steady_map_fn G, steady_accept_fn acc, void *user,
             warm = left;
             continue;
         }
-        c.last_resid = INFINITY; /* no point of this round evaluated yet */
+        c.round_evals = 0;
         if ((st = kinsol_round(&c, x, p, depth, left < round_len ? left : round_len, damping,
                                &failed)))
             goto out;
@@ -675,30 +683,14 @@ td_status steady_solve(int n, steady_map_fn G, steady_accept_fn acc, void *user,
             warm = 2;
             continue;
         }
-        if (c.last_resid < p->tol) {
-            /* the round's last evaluation already meets the tolerance (KINSOL stops on it and
-             * returns the next, extrapolated point, unevaluated): that point is the answer, its
-             * evaluation the last run, so no verifying cycle is needed */
-            memcpy(x, c.xlast, (size_t)n * sizeof *x);
-            accept(&c);
-            res->residual = c.last_resid;
-            res->converged = 1;
-            break;
-        }
-        if (c.evals >= p->max_cycles)
-            break;
-        c.evals++;
-        if ((st = G(x, gx, user, err))) {
-            if (st != TD_ERR_SOLVER && st != TD_ERR_PHYSICS)
-                goto out;
-            st = TD_OK; /* KINSOL's answer cannot be run: plain steps from the last good point */
-            memcpy(x, xgood, (size_t)n * sizeof *x);
-            damping = damping > 0.3 ? damping * 0.5 : damping;
-            warm = 2;
+        if (c.round_evals == 0) { /* nothing evaluated (no room left): a plain cycle */
+            warm = 1;
             continue;
         }
+        memcpy(x, c.xlast, (size_t)n * sizeof *x);
+        memcpy(gx, c.gxlast, (size_t)n * sizeof *x);
         accept(&c);
-        res->residual = scaled_diff(n, gx, x, scale);
+        res->residual = c.last_resid;
         if (res->residual < p->tol) {
             res->converged = 1;
             break;
@@ -719,6 +711,7 @@ out:
     free(gx);
     free(xgood);
     free(c.xlast);
+    free(c.gxlast);
     if (!st && !res->converged)
         st = td_fail(err, TD_ERR_SOLVER,
                      "steady state not found after %d cycle evaluations (residual %.3g > tol "
