@@ -26,10 +26,11 @@
 #   LTO=            the executable without link-time optimisation (from libtdsim.a)
 
 CC      ?= gcc
+.DEFAULT_GOAL := all
 # tdsim is built on the machine that runs it: the compiler may use all of that processor's
-# instructions and tune for it (the results are the same to the bit: ISO C keeps every
-# operation's rounding, no contraction into fused multiply-adds).  ARCH= builds for any
-# processor of the architecture.
+# instructions and tune for it.  The results are the same: every operation is rounded as written
+# (-ffp-contract=off: no contraction into fused multiply-adds, whatever the instructions).
+# ARCH= builds for any processor of the architecture.
 ARCH    ?= -march=native
 # The executable is optimised as one program (link-time optimisation: the small functions of
 # one submodel inlined into another's), from its own objects (build/lto/); libtdsim.a and the
@@ -50,7 +51,7 @@ ifeq ($(SAN),1)
   LDSAN   := -fsanitize=address,undefined
 else
   BUILD   := build
-  OPT     := -O2 -g $(ARCH) -fvect-cost-model=dynamic
+  OPT     := -O2 -g $(ARCH) -ffp-contract=off -fvect-cost-model=dynamic
   LDSAN   :=
   EXE_LTO := $(LTO)
 endif
@@ -74,17 +75,24 @@ TEST_BIN := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 TEST_COMMON_SRC := $(wildcard tests/support/*.c)
 TEST_COMMON_OBJ := $(patsubst tests/%.c,$(BUILD)/tobj/%.o,$(TEST_COMMON_SRC))
 
-# The compiler and its flags, recorded: an object built with other ones (make ARCH=, WERROR=0,
-# another CC) is rebuilt instead of being linked with the new ones.
+# The compiler (its version), its flags and the processor ARCH resolves to, recorded: an object
+# built with other ones (make ARCH=, WERROR=0, another CC, an upgraded compiler, a build/
+# moved to another processor) is rebuilt instead of being linked with the new ones.
 BUILD_FLAGS := $(BUILD)/flags
-BUILD_FLAGS_NOW := $(CC) $(CPPFLAGS) $(CFLAGS) $(EXE_LTO)
+BUILD_FLAGS_NOW := $(CC) $(shell $(CC) -dumpfullversion 2>/dev/null) \
+  $(shell $(CC) $(ARCH) -Q --help=target 2>/dev/null | grep -E '^ +-m(arch|tune)=' | tr -s ' \t' ' ') \
+  $(CPPFLAGS) $(CFLAGS) $(EXE_LTO)
 ifneq ($(BUILD_FLAGS_NOW),$(shell cat $(BUILD_FLAGS) 2>/dev/null))
   $(shell mkdir -p $(BUILD) && printf '%s\n' '$(BUILD_FLAGS_NOW)' > $(BUILD_FLAGS))
 endif
+# (make clean removes it between the parse and the build)
+$(BUILD_FLAGS):
+	@mkdir -p $(dir $@)
+	@printf '%s\n' '$(BUILD_FLAGS_NOW)' > $@
 
 .PHONY: all check run bench bench-compare bench-calibrate bench-diagnose deps clean fuzz fuzz-run readme-figures
 .SECONDARY:
-all: $(BUILD)/tdsim
+all: $(BUILD)/tdsim $(BUILD)/libtdsim.a
 
 $(BUILD)/obj/%.o: src/%.c $(BUILD_FLAGS)
 	@mkdir -p $(dir $@)
@@ -136,7 +144,7 @@ check: $(BUILD)/tdsim $(TEST_BIN) $(BUILD)/tdfuzz
 	@TDSIM_BIN=$(BUILD)/tdsim sh scripts/run_tests.sh $(TEST_BIN)
 	@$(BUILD)/tdfuzz --smoke tests/fuzz/corpus $(BUILD)/fuzz/smoke
 ifneq ($(SAN),1)
-	@sh scripts/same_results.sh $(BUILD)/tdsim
+	+@MAKE='$(MAKE)' sh scripts/same_results.sh $(BUILD)/tdsim
 endif
 
 # (mutations are written 4 directories below the root, like the corpus, so includes resolve)

@@ -524,10 +524,15 @@ def test_suite():
     ncpu = str(os.cpu_count() or 1)
     run(["make", "--no-print-directory", "-j" + ncpu, "build/tdsim", "build/tdfuzz"] + tests,
         "tests_build", reuse=False)
+    # the portable build make check compares with (scripts/same_results.sh)
+    run(["make", "--no-print-directory", "-j" + ncpu, "BUILD=build/portable", "ARCH=", "LTO=",
+         "build/portable/tdsim"], "tests_build_portable", reuse=False)
     out, _, wall, _ = run(["make", "--no-print-directory", "check"], "make_check")
     m = re.search(r"^tests: (\d+) binaries, (\d+) failed", out, re.M)
     if not m or m.group(2) != "0":
         raise Missing("make check: no 'tests: N binaries, 0 failed' line")
+    if not re.search(r"^PASS same results: ", out, re.M):
+        raise Missing("make check: no 'PASS same results' line")
     per = [(n, int(t)) for n, t in re.findall(r"^PASS (\S+) \((\d+) s\)", out, re.M)]
     if len(per) != int(m.group(1)):
         raise Missing("make check: %d PASS lines for %s binaries" % (len(per), m.group(1)))
@@ -1116,7 +1121,8 @@ def figures(R, eng, cyl, summ):
     t = R["tests"]
     slow = sorted(t["per"], key=lambda x: -x[1])[:3]
     B["tests"] = measured() + (
-        " `make check` (already built): %d test binaries and the fuzz smoke pass in %.0f s; "
+        " `make check` (already built): %d test binaries, the fuzz smoke pass and the comparison "
+        "with a portable build in %.0f s; "
         "the slowest: %s." % (t["binaries"], t["wall"],
                               ", ".join("`%s` %d s" % (n, s_) for n, s_ in slow)))
 
