@@ -500,8 +500,10 @@ def parse_make_bench(text, what):
     single = text.split("== 2.")[1].split("== 4.")[0]
     r = {"baseline": parse_bench(nominal, "baseline", what),
          "this": parse_bench(nominal, "this", what)}
-    up = grab(r"^speed-up against the baseline: ([\d.]+) x end to end, ([\d.]+) x transient", 2)
+    up = grab(r"^speed-up against the baseline: ([\d.]+) x end to end, ([\d.]+) x transient "
+              r"\(median of (\d+) pairs in turn; end to end ([\d.]+)-([\d.]+)\)", 5)
     r["speedup_total"], r["speedup_transient"] = float(up[0]), float(up[1])
+    r["speedup_pairs"], r["speedup_lo"], r["speedup_hi"] = int(up[2]), float(up[3]), float(up[4])
     r["dev"] = parse_deviation(nominal, what)
     sd = grab(r"^steady state: (\d+) cycle evaluations cold, (\d+) warm \(from (\S+)\), (\d+) "
               r"by plain relaxation", 4)
@@ -1017,13 +1019,16 @@ def figures(R, eng, cyl, summ):
     sb = R["single_bench"]
     dv, sd, sw = best["dev"], best["steady"], best["sweep"]
     B["bench"] = "\n".join([
-        measured("; `make bench` twice, the faster run shown, the range of the end-to-end "
-                 "real-time factor in brackets"), "",
+        measured("; `make bench` twice, the faster run shown (in each, the fastest of three "
+                 "runs of either method), the range of the end-to-end real-time factor over the "
+                 "two in brackets"), "",
         table(["nominal step (80 cycles)", "real-time factor end to end", "transient only",
                "steady-state evaluations", "per cycle", "steps / RHS per cycle",
                "RHS cost (%d cylinders)" % best["this"]["ncyl"], "RHS share"], rows), "",
-        "* Speed-up in the same process: %s× end to end, %s× the transient."
-        % (f(best["speedup_total"]), f(best["speedup_transient"])),
+        "* Speed-up in the same process: %s× end to end, %s× the transient (the median of %d "
+        "pairs of runs taken in turn; end to end %s–%s×)."
+        % (f(best["speedup_total"]), f(best["speedup_transient"]), best["speedup_pairs"],
+           f(best["speedup_lo"]), f(best["speedup_hi"])),
         "* Largest deviation of the per-cycle outputs from a 1/16 °CA RK4 reference: %s %% (%s, "
         "cycle %d); events located between integrator points: %s° (%s), %s ms (%s)."
         % (f(dv["pct"], 3), dv["col"], dv["cycle"], f(dv["deg"], 2), dv["deg_col"],
@@ -1691,9 +1696,24 @@ def diagnosis_blocks(R, C, measured):
     small_rs = [rs for m, _, _, rs in R["sets"] if m["set"] == "boost_leak6_small_step"]
     vs = re.search(r"^verdict: boost_leak: significant \(p = ([\d.e+-]+), level [\d.]+, "
                    r"Bonferroni over (\d+) candidates\)", small[0], re.M) if small else None
+    tie = re.search(r"^verdict: boost_leak and (\S+) are both significant \(level [\d.]+, "
+                    r"Bonferroni over (\d+) candidates\) and not distinguishable", small[0],
+                    re.M) if small else None
     if missed:
         F["dg_small_leak"] = ("the one missed is the small boost leak of a single load step, "
                               "which over all the candidates is not significant")
+    elif tie:
+        pv = {row["candidate"]: float(row["p_value"]) for row in small_rs[0]}
+        other = tie.group(1)
+        sep = re.search(r"^to separate them: the case at (\S+) rpm separates \S+ from \S+ by "
+                        r"([\d.]+) sigma", small[0], re.M)
+        F["dg_small_leak"] = (
+            "the least clear is the small boost leak of a single load step, significant at "
+            "p = %s after Bonferroni's correction over %s candidates but together with `%s` "
+            "(p = %s), which this data does not tell apart from it%s"
+            % (sig(pv["boost_leak"], 3), tie.group(2), other, sig(pv[other], 2),
+               " (the verdict names a run at %s rpm that would separate them by %s σ)"
+               % sep.groups() if sep else ""))
     elif vs:
         F["dg_small_leak"] = ("the least clear is the small boost leak of a single load step, "
                               "significant at p = %s after Bonferroni's correction over %s "

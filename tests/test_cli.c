@@ -435,6 +435,29 @@ static void test_exit_130_interrupted(void **state)
 /* bench --steps: the step anatomy adds up to what the solver counted, its windows' shares of the
  * RHS evaluations to 100 %; with a method that does not report attempts it is refused before any
  * run. */
+/* --baseline: three pairs taken in turn; the median of their ratios lies within their range */
+static void test_bench_baseline(void **state)
+{
+    (void)state;
+    cli_res r;
+    RUN(&r, "bench", "cases/single_cylinder_fired.ini", "--cycles", "2", "--baseline",
+        "solver.method=bs3;solver.rtol=1e-4");
+    assert_int_equal(r.rc, 0);
+    const char *b = strstr(r.out, "baseline: real-time factor "), *c = strstr(r.out, "case: ");
+    assert_true(b && c && b < c);
+    const char *p = strstr(r.out, "speed-up against the baseline: ");
+    assert_non_null(p);
+    double total = 0, trans = 0, lo = 0, hi = 0;
+    int pairs = 0;
+    assert_int_equal(sscanf(p, "speed-up against the baseline: %lf x end to end, %lf x transient "
+                               "(median of %d pairs in turn; end to end %lf-%lf)",
+                            &total, &trans, &pairs, &lo, &hi),
+                     5);
+    assert_int_equal(pairs, 3);
+    assert_true(lo > 0 && trans > 0);
+    assert_between(total, lo - 0.005, hi + 0.005); /* printed to two decimals */
+}
+
 static void test_bench_steps(void **state)
 {
     (void)state;
@@ -522,6 +545,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_help),
+        cmocka_unit_test(test_bench_baseline),
         cmocka_unit_test(test_bench_steps),
         cmocka_unit_test(test_usage_errors),
         cmocka_unit_test(test_config_errors),

@@ -136,7 +136,9 @@ static const char *const usage_bench =
     "  --reference    also run a 1/16 deg RK4 reference and print the largest deviation of the\n"
     "                 per-cycle outputs from it\n"
     "  --baseline L   also run with the overrides L (';'-separated, e.g. another solver) in the\n"
-    "                 same process and print the speed ratio\n"
+    "                 same process, in 3 pairs taken in turn with the case's own run, and print\n"
+    "                 the median of the pairs' speed ratios (a machine whose speed drifts moves\n"
+    "                 both runs of a pair alike) and their range; each side's fastest run shown\n"
     "  --warm-from A  the steady state cold, warm from the state of the case with A (a\n"
     "                 neighbouring operating point) and by plain relaxation: evaluations of each\n"
     "  --steps        where the transient's steps go (adaptive rkc only): its steps, rejections\n"
@@ -771,6 +773,16 @@ static int cmd_effects(const cli_args *a, FILE *out, FILE *err)
     return 0;
 }
 
+/* Pairs of baseline and case runs that tdsim bench --baseline takes in turn (odd: a median). */
+#define BENCH_PAIRS 3
+_Static_assert(BENCH_PAIRS == 3, "median3 takes the median of three");
+
+static double median3(const double v[3])
+{
+    const double a = v[0], b = v[1], c = v[2];
+    return a < b ? (b < c ? b : a < c ? c : a) : (a < c ? a : b < c ? c : b);
+}
+
 static void print_bench(FILE *out, const char *what, const bench_stats *b, int ncyl)
 {
     const double per = b->cycles + 1; /* the transient's lead-in cycle is integrated too */
@@ -889,21 +901,50 @@ static int cmd_bench(const cli_args *a, const volatile int *intr, FILE *out, FIL
         return 2;
     }
     td_status st = model_create(&P->c, c, &m, &e);
-    if (!st && a->baseline) {
-        char buf[2048];
-        const char *items[32];
-        const size_t k = split_sets(a->baseline, buf, sizeof buf, items, 32);
-        if (!(st = bench_time(m, items, k, a->cycles, &base, NULL, NULL, &e)))
-            print_bench(out, "baseline", &base, ncyl);
+    /* with a baseline, BENCH_PAIRS pairs (baseline, then the case's own run): a ratio within a
+     * pair sees the machine at one speed, the median of the pairs drops a pair a drift split */
+    double up_total[BENCH_PAIRS], up_trans[BENCH_PAIRS];
+    const int pairs = a->baseline ? BENCH_PAIRS : 1;
+    for (int i = 0; !st && i < pairs; i++) {
+        bench_stats b, t;
+        if (a->baseline) {
+            char buf[2048];
+            const char *items[32];
+            const size_t k = split_sets(a->baseline, buf, sizeof buf, items, 32);
+            if ((st = bench_time(m, items, k, a->cycles, &b, NULL, NULL, &e)))
+                break;
+            if (i == 0 || b.wall_total < base.wall_total)
+                base = b;
+        }
+        if ((st = bench_time(m, NULL, 0, a->cycles, &t, a->reference && i == 0 ? &rows : NULL,
+                             &nrows, &e)))
+            break;
+        if (i == 0 || t.wall_total < now.wall_total) {
+            const long rss = i == 0 ? t.max_rss_kb : now.max_rss_kb;
+            now = t;
+            now.max_rss_kb = rss > t.max_rss_kb ? rss : t.max_rss_kb;
+        }
+        if (a->baseline) {
+            up_total[i] = b.wall_total / t.wall_total;
+            up_trans[i] = b.wall_transient / t.wall_transient;
+        }
     }
-    if (!st && !(st = bench_time(m, NULL, 0, a->cycles, &now, a->reference ? &rows : NULL,
-                                 &nrows, &e))) {
+    if (!st) {
+        if (a->baseline)
+            print_bench(out, "baseline", &base, ncyl);
         fprintf(out, "case: %s (%d cycles)\n", a->case_path, now.cycles);
         print_bench(out, "this", &now, ncyl);
         fprintf(out, "peak memory: %ld kB resident\n", now.max_rss_kb);
-        if (a->baseline)
-            fprintf(out, "speed-up against the baseline: %.2f x end to end, %.2f x transient\n",
-                    base.wall_total / now.wall_total, base.wall_transient / now.wall_transient);
+        if (a->baseline) {
+            double lo = up_total[0], hi = up_total[0];
+            for (int i = 1; i < pairs; i++) {
+                lo = up_total[i] < lo ? up_total[i] : lo;
+                hi = up_total[i] > hi ? up_total[i] : hi;
+            }
+            fprintf(out, "speed-up against the baseline: %.2f x end to end, %.2f x transient "
+                         "(median of %d pairs in turn; end to end %.2f-%.2f)\n",
+                    median3(up_total), median3(up_trans), pairs, lo, hi);
+        }
     }
     if (!st && a->reference) {
         static const char *const rs[] = {"solver.scheme=fixed", "solver.method=rk4",
