@@ -916,8 +916,8 @@ def figures(R, eng, cyl, summ):
                "largest relative difference of the slow states"], rows)])
     na, npl = st["nominal_acc"]["evals"], st["nominal_plain"]["evals"]
     F["steady_nominal_cmp"] = "%d against %d" % (na, npl)
-    C.append(("the nominal point: plain relaxation needs at most a few (3) cycle evaluations "
-              "more than the accelerated search", npl <= na + 3))
+    C.append(("the nominal point: the acceleration saves some cycle evaluations, not half of "
+              "them", na < npl < 2 * na))
     C.append(("the accelerated search needs fewer cycle evaluations (full load)",
               st["full_acc"]["evals"] < st["full_plain"]["evals"]))
 
@@ -1703,7 +1703,7 @@ def diagnosis_blocks(R, C, measured):
         F["dg_small_leak"] = ("the one missed is the small boost leak of a single load step, "
                               "which over all the candidates is not significant")
     elif tie:
-        pv = {row["candidate"]: float(row["p_value"]) for row in small_rs[0]}
+        pv = {row["candidate"]: float(row["p_value"]) for row in small_rs[0] if row["p_value"]}
         other = tie.group(1)
         sep = re.search(r"^to separate them: the case at (\S+) rpm separates \S+ from \S+ by "
                         r"([\d.]+) sigma", small[0], re.M)
