@@ -342,6 +342,9 @@ def run_all():
     R["steady"] = {
         "nominal_acc": steady("steady_nominal", NOMINAL, [], False),
         "nominal_plain": steady("steady_nominal_plain", NOMINAL, [], True),
+        # the fixed point itself, to measure where the default search stops
+        "nominal_tight": steady("steady_nominal_tight", NOMINAL,
+                                ["steady.tol=1e-6", "steady.shaft_power_tol=1e-5"], False),
         "full_acc": steady("steady_full_1317", FULL_LOAD, point, False),
         "full_plain": steady("steady_full_1317_plain", FULL_LOAD, point + ["steady.max_cycles=600"],
                              True),
@@ -350,8 +353,11 @@ def run_all():
     # numerics: the nominal step with other schemes against a 1/16 deg RK4 reference
     fixed = ["--set", "solver.scheme=fixed"]
     R["conv"] = {
-        "ref": rundir("conv_ref_rk4_16th", [NOMINAL] + fixed + [
-            "--set", "solver.step_closed_deg=0.0625", "--set", "solver.step_open_deg=0.0625"]),
+        # the reference's steady state converged as tdsim bench --reference converges it, so
+        # that the deviations are the schemes' own and not the search's stopping point
+        "ref": rundir("conv_ref_rk4_16th_tight", [NOMINAL] + fixed + [
+            "--set", "solver.step_closed_deg=0.0625", "--set", "solver.step_open_deg=0.0625",
+            "--set", "steady.tol=1e-6", "--set", "steady.shaft_power_tol=1e-5"]),
         "fixed_4th": rundir("conv_fixed_4th", [NOMINAL] + fixed),
         "fixed_8th": rundir("conv_fixed_8th", [NOMINAL] + fixed + [
             "--set", "solver.step_closed_deg=0.125", "--set", "solver.step_open_deg=0.25"]),
@@ -475,14 +481,19 @@ def parse_bench(text, who, what):
 
 def parse_deviation(text, what):
     """The line `tdsim bench --reference` prints: the largest deviation from the reference."""
-    m = re.search(r"^deviation from the 1/16 deg RK4 reference \(([\d.]+) s\): largest ([\d.]+) % "
-                  r"\((\S+), cycle (\d+)\); events ([\d.]+) deg \((\S+)\), ([\d.]+) ms \((\S+)\)",
+    m = re.search(r"^deviation from the 1/16 deg RK4 reference \((?P<wall>[\d.]+) s"
+                  r"(?:; its steady state to tol \S+: (?P<revals>\d+) cycle evaluations, "
+                  r"residual (?P<rres>\S+))?\): largest (?P<pct>[\d.]+) % "
+                  r"\((?P<col>\S+), cycle (?P<cycle>\d+)\); events (?P<deg>[\d.]+) deg "
+                  r"\((?P<deg_col>\S+)\), (?P<ms>[\d.]+) ms \((?P<ms_col>\S+)\)",
                   text, re.M)
     if not m:
         raise Missing("%s: no deviation line of tdsim bench --reference" % what)
-    dv = m.groups()
-    return {"pct": float(dv[1]), "col": dv[2], "cycle": int(dv[3]), "deg": float(dv[4]),
-            "deg_col": dv[5], "ms": float(dv[6]), "ms_col": dv[7]}
+    g = m.groupdict()
+    return {"pct": float(g["pct"]), "col": g["col"], "cycle": int(g["cycle"]),
+            "deg": float(g["deg"]), "deg_col": g["deg_col"], "ms": float(g["ms"]),
+            "ms_col": g["ms_col"], "ref_evals": int(g["revals"]) if g["revals"] else 0,
+            "ref_residual": float(g["rres"]) if g["rres"] else None}
 
 
 KNOBS = [("solver.rtol", "1e-4"), ("solver.rtol", "2e-4"), ("solver.rtol", "5e-4"),
@@ -939,8 +950,10 @@ def figures(R, eng, cyl, summ):
                 + ["%s %%" % f(cv["ref"].s("droop_max_pct"))])
     B["convergence"] = "\n".join([
         computed + " Largest deviation over the %s cycles of the nominal step from the 1/16 °CA "
-        "RK4 reference, relative to the reference's largest value of the column; the last column "
-        "is each run's own max droop." % F["nominal_cycles"], "",
+        "RK4 reference (its steady state converged to `steady.tol` 1e-6, so that each scheme's "
+        "deviation includes its own steady-state search's offset and none of the reference's), "
+        "relative to the reference's largest value of the column; the last column is each run's "
+        "own max droop." % F["nominal_cycles"], "",
         table(["scheme"] + [c for c, _ in cols] + ["max droop"], rows)])
     C.append(("the paper's fixed step deviates more than the adaptive default (air flow)",
               pct_dev(cv["fixed_4th"], cv["ref"], "air_flow_kg_s")
@@ -1029,9 +1042,11 @@ def figures(R, eng, cyl, summ):
         "pairs of runs taken in turn; end to end %s–%s×)."
         % (f(best["speedup_total"]), f(best["speedup_transient"]), best["speedup_pairs"],
            f(best["speedup_lo"]), f(best["speedup_hi"])),
-        "* Largest deviation of the per-cycle outputs from a 1/16 °CA RK4 reference: %s %% (%s, "
+        "* Largest deviation of the per-cycle outputs from a 1/16 °CA RK4 reference whose steady "
+        "state is converged to 1e-6 (%d cycle evaluations, residual %s): %s %% (%s, "
         "cycle %d); events located between integrator points: %s° (%s), %s ms (%s)."
-        % (f(dv["pct"], 3), dv["col"], dv["cycle"], f(dv["deg"], 2), dv["deg_col"],
+        % (dv["ref_evals"], "%.2g" % dv["ref_residual"] if dv["ref_residual"] is not None
+           else "-", f(dv["pct"], 3), dv["col"], dv["cycle"], f(dv["deg"], 2), dv["deg_col"],
            f(dv["ms"], 3), dv["ms_col"]),
         "* Steady state of the nominal point: %d cycle evaluations cold, %d warm (from the state "
         "at %s), %d by plain relaxation." % (sd["cold"], sd["warm"], sd["from"], sd["plain"]),
@@ -1083,6 +1098,11 @@ def figures(R, eng, cyl, summ):
     F["knob_rhs_most"] = f(worst, 0)
     F["steps_near_tdc"] = f(near, 0)
     F["steps_middle"] = f(far, 0)
+    # where the default steady search stops: its brake torque against the converged fixed point
+    st = R["steady"]
+    t_def = float(st["nominal_acc"]["row"]["brake_torque_Nm"])
+    t_fix = float(st["nominal_tight"]["row"]["brake_torque_Nm"])
+    F["steady_stop_torque"] = "%.1g" % (abs(t_def - t_fix) / abs(t_fix))
     gx, fire = sa["held"][0], sa["held"][1]
     top = sa["kinds"][0]
     F["steps_held_gx"] = f(gx, 0)

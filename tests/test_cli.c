@@ -458,6 +458,34 @@ static void test_bench_baseline(void **state)
     assert_between(total, lo - 0.005, hi + 0.005); /* printed to two decimals */
 }
 
+/* --reference: the reference's steady state is converged below the tolerance it states (a
+ * reference stopped at the default steady.tol would carry its own search's offset into the
+ * deviation), and the single fired cylinder's default run keeps within 0.1 % of it */
+static void test_bench_reference(void **state)
+{
+    (void)state;
+    cli_res r;
+    RUN(&r, "bench", "cases/single_cylinder_fired.ini", "--cycles", "2", "--reference", "--set",
+        "steady.method=accelerated");
+    assert_int_equal(r.rc, 0);
+    const char *p = strstr(r.out, "deviation from the 1/16 deg RK4 reference (");
+    assert_non_null(p);
+    p = strstr(p, "; its steady state to tol ");
+    assert_non_null(p);
+    double tol = 0, resid = 1, dev = 1;
+    int evals = 0;
+    assert_int_equal(sscanf(p, "; its steady state to tol %lf: %d cycle evaluations, residual %lf",
+                            &tol, &evals, &resid),
+                     3);
+    assert_abs(tol, 1e-6, 1e-12);
+    assert_true(evals > 0);
+    assert_true(resid < tol);
+    const char *q = strstr(p, "): largest ");
+    assert_non_null(q);
+    assert_int_equal(sscanf(q, "): largest %lf %%", &dev), 1);
+    assert_true(dev >= 0 && dev < 0.1);
+}
+
 static void test_bench_steps(void **state)
 {
     (void)state;
@@ -546,6 +574,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_help),
         cmocka_unit_test(test_bench_baseline),
+        cmocka_unit_test(test_bench_reference),
         cmocka_unit_test(test_bench_steps),
         cmocka_unit_test(test_usage_errors),
         cmocka_unit_test(test_config_errors),

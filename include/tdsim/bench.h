@@ -19,6 +19,7 @@ typedef struct bench_stats {
     double sim_time;       /* s simulated in the transient */
     int cycles;            /* reported cycles (the transient has one more, its lead-in) */
     int steady_evals;
+    double steady_residual; /* the steady-state search's last residual (0: no search) */
     long steps, rhs_evals; /* of the transient */
     double rhs_time;       /* s in the right-hand side, transient */
     long max_rss_kb;       /* the process's peak resident memory after the run */
@@ -28,6 +29,18 @@ typedef struct bench_stats {
  * rows (may be NULL) receives the per-cycle records (malloc'ed, *nrows of them). */
 td_status bench_time(const model *m, const char *const *sets, size_t n, int cycles,
                      bench_stats *out, record_cycle **rows, int *nrows, td_error *err);
+
+/* The reference run: RK4 on fixed 1/16 deg steps, its steady state searched to
+ * BENCH_REF_STEADY_TOL (turbocharger power balance BENCH_REF_SHAFT_TOL) from the case's own start,
+ * so that the deviation measures the case's run against a converged periodic state rather than
+ * against another search's stopping point (at the default steady.tol 2e-4 that point lies up to
+ * 7e-4 from the fixed point in the nominal step's brake torque).  Its per-cycle records go to
+ * rows as for bench_time. */
+#define BENCH_REF_STEP_DEG 0.0625
+#define BENCH_REF_STEADY_TOL 1e-6
+#define BENCH_REF_SHAFT_TOL 1e-5
+td_status bench_reference(const model *m, int cycles, bench_stats *out, record_cycle **rows,
+                          int *nrows, td_error *err);
 
 /* The largest deviation of rows a from the reference rows ref (the same cycles): relative, on
  * every per-cycle column but the map flags and the crank acceleration, |a - r| / max(|r|, 5 %

@@ -133,8 +133,9 @@ static const char *const usage_bench =
     "\n"
     "  --cycles N     simulate N transient cycles (default: run.cycles of the case)\n"
     "  --set S.K=V    override a parameter after the files are read (repeatable)\n"
-    "  --reference    also run a 1/16 deg RK4 reference and print the largest deviation of the\n"
-    "                 per-cycle outputs from it\n"
+    "  --reference    also run a 1/16 deg RK4 reference, its steady state converged to 1e-6\n"
+    "                 (so that its own search adds no offset), and print the largest deviation\n"
+    "                 of the per-cycle outputs from it\n"
     "  --baseline L   also run with the overrides L (';'-separated, e.g. another solver) in the\n"
     "                 same process, in 3 pairs taken in turn with the case's own run, and print\n"
     "                 the median of the pairs' speed ratios (a machine whose speed drifts moves\n"
@@ -947,16 +948,18 @@ static int cmd_bench(const cli_args *a, const volatile int *intr, FILE *out, FIL
         }
     }
     if (!st && a->reference) {
-        static const char *const rs[] = {"solver.scheme=fixed", "solver.method=rk4",
-                                         "solver.step_closed_deg=0.0625",
-                                         "solver.step_open_deg=0.0625"};
         bench_stats rb;
-        if (!(st = bench_time(m, rs, 4, a->cycles, &rb, &ref, &nref, &e))) {
+        if (!(st = bench_reference(m, a->cycles, &rb, &ref, &nref, &e))) {
             bench_deviation d;
             bench_deviation_of(rows, ref, nrows < nref ? nrows : nref, &d);
-            fprintf(out, "deviation from the 1/16 deg RK4 reference (%.1f s): largest %.3f %% "
+            char sst[160] = "";
+            if (rb.steady_evals > 0)
+                snprintf(sst, sizeof sst,
+                         "; its steady state to tol %.3g: %d cycle evaluations, residual %.2g",
+                         BENCH_REF_STEADY_TOL, rb.steady_evals, rb.steady_residual);
+            fprintf(out, "deviation from the 1/16 deg RK4 reference (%.1f s%s): largest %.3f %% "
                          "(%s, cycle %d); events %.3f deg (%s), %.3f ms (%s)\n",
-                    rb.wall_total, 100 * d.rel, d.column, d.cycle, d.deg, d.deg_column, d.ms,
+                    rb.wall_total, sst, 100 * d.rel, d.column, d.cycle, d.deg, d.deg_column, d.ms,
                     d.ms_column);
         }
     }

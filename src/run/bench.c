@@ -28,6 +28,20 @@ td_status bench_time(const model *m, const char *const *sets, size_t n, int cycl
     return timed_run(m, sets, n, cycles, NULL, NULL, out, rows, nrows, err);
 }
 
+td_status bench_reference(const model *m, int cycles, bench_stats *out, record_cycle **rows,
+                          int *nrows, td_error *err)
+{
+    char step_c[64], step_o[64], tol[64], shaft[64];
+    snprintf(step_c, sizeof step_c, "solver.step_closed_deg=%.17g", BENCH_REF_STEP_DEG);
+    snprintf(step_o, sizeof step_o, "solver.step_open_deg=%.17g", BENCH_REF_STEP_DEG);
+    snprintf(tol, sizeof tol, "steady.tol=%.17g", BENCH_REF_STEADY_TOL);
+    snprintf(shaft, sizeof shaft, "steady.shaft_power_tol=%.17g", BENCH_REF_SHAFT_TOL);
+    const char *const sets[] = {"solver.scheme=fixed", "solver.method=rk4", step_c, step_o, tol,
+                                shaft};
+    return timed_run(m, sets, sizeof sets / sizeof sets[0], cycles, NULL, NULL, out, rows, nrows,
+                     err);
+}
+
 /* The attempt's kind: its state's name without the cylinder ("cyl3.T_mc" -> "T_mc"). */
 static void kind_of(const sim_attempt *a, char *buf, size_t n)
 {
@@ -138,6 +152,7 @@ static td_status timed_run(const model *m, const char *const *sets, size_t n, in
     out->sim_time = s->sim_time;
     out->cycles = s->cycles;
     out->steady_evals = s->steady_evals;
+    out->steady_residual = s->steady_evals > 0 ? s->steady_residual : 0;
     out->steps = s->steps;
     out->rhs_evals = s->rhs_evals;
     out->rhs_time = s->rhs_time;
