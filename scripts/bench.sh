@@ -32,7 +32,14 @@ now() { date +%s.%N; }
 t0=$(now); $T sweep build/bench_sweep.ini -j 1 --no-plots --quiet --out build/bench_sweep1 >/dev/null
 t1=$(now); $T sweep build/bench_sweep.ini -j 2 --no-plots --quiet --out build/bench_sweep2 >/dev/null
 t2=$(now)
-awk -v a="$t0" -v b="$t1" -v c="$t2" 'BEGIN { printf "1 thread %.2f s, 2 threads %.2f s: %.2f x\n", b - a, c - b, (b - a) / (c - b) }'
+# what the machine itself gives two independent processes: two 1-thread sweeps at once against
+# one alone (two vCPUs that share a physical core give far less than 2 x to any code)
+$T sweep build/bench_sweep.ini -j 1 --no-plots --quiet --out build/bench_sweep3 >/dev/null &
+p3=$!
+$T sweep build/bench_sweep.ini -j 1 --no-plots --quiet --out build/bench_sweep4 >/dev/null
+wait "$p3"
+t3=$(now)
+awk -v a="$t0" -v b="$t1" -v c="$t2" -v d="$t3" 'BEGIN { printf "1 thread %.2f s, 2 threads %.2f s: %.2f x (two 1-thread runs at once %.2f s: the machine gives two processes %.2f x)\n", b - a, c - b, (b - a) / (c - b), d - c, 2 * (b - a) / (d - c) }'
 echo
 echo "== 5. memory against cycles"
 for n in 100 1000; do

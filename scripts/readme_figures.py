@@ -521,7 +521,8 @@ def parse_make_bench(text, what):
     r["steady"] = {"cold": int(sd[0]), "warm": int(sd[1]), "from": sd[2], "plain": int(sd[3])}
     r["single"] = parse_bench(single, "this", what + " (single cylinder)")
     r["single_cps"] = float(re.search(r"^(\d+) cycles per second", single, re.M).group(1))
-    sw = grab(r"^1 thread ([\d.]+) s, 2 threads ([\d.]+) s: ([\d.]+) x", 3)
+    sw = grab(r"^1 thread ([\d.]+) s, 2 threads ([\d.]+) s: ([\d.]+) x \(two 1-thread runs at "
+              r"once [\d.]+ s: the machine gives two processes ([\d.]+) x\)", 4)
     r["sweep"] = [float(x) for x in sw]
     r["rss"] = {int(n): int(k) for n, k in
                 re.findall(r"^\s*(\d+) cycles: peak memory: (\d+) kB resident", text, re.M)}
@@ -1052,8 +1053,10 @@ def figures(R, eng, cyl, summ):
         "at %s), %d by plain relaxation." % (sd["cold"], sd["warm"], sd["from"], sd["plain"]),
         "* The single cylinder, fired, as shipped: %d cycles per second (%s ms a cycle)."
         % (best["single_cps"], f(best["single"]["ms"], 2)),
-        "* A sweep of four like variants: %s s on 1 thread, %s s on 2: %s×."
-        % (f(sw[0]), f(sw[1]), f(sw[2])),
+        "* A sweep of four like variants: %s s on 1 thread, %s s on 2: %s×; two independent "
+        "1-thread runs at once get %s× on this machine (its two cores' own ceiling for any "
+        "code: %s %% of it reached)."
+        % (f(sw[0]), f(sw[1]), f(sw[2]), f(sw[3]), f(100 * sw[2] / sw[3], 0)),
         "* Peak resident memory: %s MB at 100 cycles, %s MB at 1000 cycles."
         % (f(R["rss"][100] / 1024, 1), f(R["rss"][1000] / 1024, 1)),
         "* The single cylinder per cycle (`cases/single_cylinder_*.ini`, fixed / adaptive "
@@ -1102,7 +1105,7 @@ def figures(R, eng, cyl, summ):
     st = R["steady"]
     t_def = float(st["nominal_acc"]["row"]["brake_torque_Nm"])
     t_fix = float(st["nominal_tight"]["row"]["brake_torque_Nm"])
-    F["steady_stop_torque"] = "%.1g" % (abs(t_def - t_fix) / abs(t_fix))
+    F["steady_stop_torque"] = "%.2g" % (100 * abs(t_def - t_fix) / abs(t_fix))
     gx, fire = sa["held"][0], sa["held"][1]
     top = sa["kinds"][0]
     F["steps_held_gx"] = f(gx, 0)
