@@ -5,7 +5,8 @@
 #      process, and its per-cycle outputs against a 1/16 deg RK4 reference;
 #   2. the single-cylinder fired case: cycles per second;
 #   3. the steady state cold, warm (from a neighbouring speed) and by plain relaxation;
-#   4. a sweep on 1 and on 2 threads;
+#   4. a sweep on 1 and on 2 threads, and two 1-thread runs of it at once (what the machine's
+#      two cores give two independent processes);
 #   5. memory at 100 and at 1000 cycles.
 set -eu
 cd "$(dirname "$0")/.."
@@ -20,7 +21,7 @@ echo "$out" | grep '^this:'
 echo "$out" | awk '/ms per engine cycle/ {
     for (i = 1; i <= NF; i++) if ($(i+1) == "ms") { printf "%.0f cycles per second\n", 1000 / $i; exit } }'
 echo
-echo "== 4. a sweep of four like variants (the nominal step, aftercooler b1 0.45-0.6) on 1 and 2 threads"
+echo "== 4. a sweep of four like variants (the nominal step, aftercooler b1 0.45-0.6) on 1 and 2 threads, and two 1-thread runs at once"
 mkdir -p build
 cat > build/bench_sweep.ini <<INI
 include = ../cases/load_step_10_75.ini
@@ -36,8 +37,10 @@ t2=$(now)
 # one alone (two vCPUs that share a physical core give far less than 2 x to any code)
 $T sweep build/bench_sweep.ini -j 1 --no-plots --quiet --out build/bench_sweep3 >/dev/null &
 p3=$!
+trap 'kill "$p3" 2>/dev/null' EXIT # a failing run here leaves no sweep behind
 $T sweep build/bench_sweep.ini -j 1 --no-plots --quiet --out build/bench_sweep4 >/dev/null
 wait "$p3"
+trap - EXIT
 t3=$(now)
 awk -v a="$t0" -v b="$t1" -v c="$t2" -v d="$t3" 'BEGIN { printf "1 thread %.2f s, 2 threads %.2f s: %.2f x (two 1-thread runs at once %.2f s: the machine gives two processes %.2f x)\n", b - a, c - b, (b - a) / (c - b), d - c, 2 * (b - a) / (d - c) }'
 echo

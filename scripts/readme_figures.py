@@ -343,8 +343,7 @@ def run_all():
         "nominal_acc": steady("steady_nominal", NOMINAL, [], False),
         "nominal_plain": steady("steady_nominal_plain", NOMINAL, [], True),
         # the fixed point itself, to measure where the default search stops
-        "nominal_tight": steady("steady_nominal_tight", NOMINAL,
-                                ["steady.tol=1e-6", "steady.shaft_power_tol=1e-5"], False),
+        "nominal_tight": steady("steady_nominal_tight", NOMINAL, REF_STEADY, False),
         "full_acc": steady("steady_full_1317", FULL_LOAD, point, False),
         "full_plain": steady("steady_full_1317_plain", FULL_LOAD, point + ["steady.max_cycles=600"],
                              True),
@@ -356,8 +355,8 @@ def run_all():
         # the reference's steady state converged as tdsim bench --reference converges it, so
         # that the deviations are the schemes' own and not the search's stopping point
         "ref": rundir("conv_ref_rk4_16th_tight", [NOMINAL] + fixed + [
-            "--set", "solver.step_closed_deg=0.0625", "--set", "solver.step_open_deg=0.0625",
-            "--set", "steady.tol=1e-6", "--set", "steady.shaft_power_tol=1e-5"]),
+            "--set", "solver.step_closed_deg=0.0625", "--set", "solver.step_open_deg=0.0625"]
+            + [a for s in REF_STEADY for a in ("--set", s)]),
         "fixed_4th": rundir("conv_fixed_4th", [NOMINAL] + fixed),
         "fixed_8th": rundir("conv_fixed_8th", [NOMINAL] + fixed + [
             "--set", "solver.step_closed_deg=0.125", "--set", "solver.step_open_deg=0.25"]),
@@ -479,10 +478,16 @@ def parse_bench(text, who, what):
             "ncyl": int(m2.group(5)), "share": float(m2.group(6))}
 
 
+# the steady-state search of a reference run, as tdsim bench --reference converges it
+# (BENCH_REF_STEADY_TOL, BENCH_REF_SHAFT_TOL of include/tdsim/bench.h; parse_make_bench checks the
+# tolerance bench prints against the first)
+REF_STEADY = ["steady.tol=1e-6", "steady.shaft_power_tol=1e-5"]
+
+
 def parse_deviation(text, what):
     """The line `tdsim bench --reference` prints: the largest deviation from the reference."""
     m = re.search(r"^deviation from the 1/16 deg RK4 reference \((?P<wall>[\d.]+) s"
-                  r"(?:; its steady state to tol \S+: (?P<revals>\d+) cycle evaluations, "
+                  r"(?:; its steady state to tol (?P<rtol>\S+): (?P<revals>\d+) cycle evaluations, "
                   r"residual (?P<rres>\S+))?\): largest (?P<pct>[\d.]+) % "
                   r"\((?P<col>\S+), cycle (?P<cycle>\d+)\); events (?P<deg>[\d.]+) deg "
                   r"\((?P<deg_col>\S+)\), (?P<ms>[\d.]+) ms \((?P<ms_col>\S+)\)",
@@ -493,7 +498,8 @@ def parse_deviation(text, what):
     return {"pct": float(g["pct"]), "col": g["col"], "cycle": int(g["cycle"]),
             "deg": float(g["deg"]), "deg_col": g["deg_col"], "ms": float(g["ms"]),
             "ms_col": g["ms_col"], "ref_evals": int(g["revals"]) if g["revals"] else 0,
-            "ref_residual": float(g["rres"]) if g["rres"] else None}
+            "ref_residual": float(g["rres"]) if g["rres"] else None,
+            "ref_tol": float(g["rtol"]) if g["rtol"] else None}
 
 
 KNOBS = [("solver.rtol", "1e-4"), ("solver.rtol", "2e-4"), ("solver.rtol", "5e-4"),
@@ -516,6 +522,15 @@ def parse_make_bench(text, what):
     r["speedup_total"], r["speedup_transient"] = float(up[0]), float(up[1])
     r["speedup_pairs"], r["speedup_lo"], r["speedup_hi"] = int(up[2]), float(up[3]), float(up[4])
     r["dev"] = parse_deviation(nominal, what)
+    dv = r["dev"]
+    if not dv["ref_evals"]:
+        raise Missing("%s: the nominal step's reference printed no steady-state search" % what)
+    if dv["ref_tol"] != float(REF_STEADY[0].split("=")[1]):
+        raise Missing("%s: the reference's steady.tol %g is not the script's %s" % (
+            what, dv["ref_tol"], REF_STEADY[0]))
+    if not dv["ref_residual"] <= dv["ref_tol"]:
+        raise Missing("%s: the reference's steady residual %g is above its tolerance" % (
+            what, dv["ref_residual"]))
     sd = grab(r"^steady state: (\d+) cycle evaluations cold, (\d+) warm \(from (\S+)\), (\d+) "
               r"by plain relaxation", 4)
     r["steady"] = {"cold": int(sd[0]), "warm": int(sd[1]), "from": sd[2], "plain": int(sd[3])}
@@ -578,6 +593,12 @@ def library_example():
 
 
 # ------------------------------------------------------------------------------ parameters
+
+
+def tol_text(v):
+    """A tolerance as a README writes it: 0.0002 -> 2e-4."""
+    m, e = ("%.0e" % float(v)).split("e")
+    return "%se%d" % (m, int(e))
 
 
 def registry():
@@ -911,7 +932,9 @@ def figures(R, eng, cyl, summ):
         return abs(va - vb) / abs(vb)
 
     rows = []
-    for key, what in (("nominal", "nominal, 10 % load at 1180 rpm (adaptive, `steady.tol` 1e-4)"),
+    tol_default = tol_text(registry()["steady"]["tol"])
+    for key, what in (("nominal", "nominal, 10 %% load at 1180 rpm (adaptive, `steady.tol` %s)"
+                       % tol_default),
                       ("full", "full load at 1317 rpm (fixed steps, `steady.tol` 1e-6)")):
         a, p = st[key + "_acc"], st[key + "_plain"]
         # the slow states (the brake torque is an output: the rack's difference within the
@@ -949,12 +972,16 @@ def figures(R, eng, cyl, summ):
                     + ["%s %%" % f(cv[key].s("droop_max_pct"))])
     rows.append(["RK4 1/16° (the reference)"] + ["—"] * len(cols)
                 + ["%s %%" % f(cv["ref"].s("droop_max_pct"))])
+    ref_tol = float(REF_STEADY[0].split("=")[1])
+    if not cv["ref"].s("steady_residual") <= ref_tol:
+        raise Missing("the convergence reference's steady residual %g is above %g"
+                      % (cv["ref"].s("steady_residual"), ref_tol))
     B["convergence"] = "\n".join([
         computed + " Largest deviation over the %s cycles of the nominal step from the 1/16 °CA "
-        "RK4 reference (its steady state converged to `steady.tol` 1e-6, so that each scheme's "
-        "deviation includes its own steady-state search's offset and none of the reference's), "
-        "relative to the reference's largest value of the column; the last column is each run's "
-        "own max droop." % F["nominal_cycles"], "",
+        "RK4 reference (its steady state converged to `steady.tol` %s, so that each scheme's "
+        "deviation includes its own steady-state search's offset and hardly any of the "
+        "reference's), relative to the reference's largest value of the column; the last column "
+        "is each run's own max droop." % (F["nominal_cycles"], tol_text(ref_tol)), "",
         table(["scheme"] + [c for c, _ in cols] + ["max droop"], rows)])
     C.append(("the paper's fixed step deviates more than the adaptive default (air flow)",
               pct_dev(cv["fixed_4th"], cv["ref"], "air_flow_kg_s")
@@ -1044,19 +1071,19 @@ def figures(R, eng, cyl, summ):
         % (f(best["speedup_total"]), f(best["speedup_transient"]), best["speedup_pairs"],
            f(best["speedup_lo"]), f(best["speedup_hi"])),
         "* Largest deviation of the per-cycle outputs from a 1/16 °CA RK4 reference whose steady "
-        "state is converged to 1e-6 (%d cycle evaluations, residual %s): %s %% (%s, "
+        "state is converged to %s (%d cycle evaluations, residual %.2g): %s %% (%s, "
         "cycle %d); events located between integrator points: %s° (%s), %s ms (%s)."
-        % (dv["ref_evals"], "%.2g" % dv["ref_residual"] if dv["ref_residual"] is not None
-           else "-", f(dv["pct"], 3), dv["col"], dv["cycle"], f(dv["deg"], 2), dv["deg_col"],
-           f(dv["ms"], 3), dv["ms_col"]),
+        % (tol_text(dv["ref_tol"]), dv["ref_evals"], dv["ref_residual"], f(dv["pct"], 3),
+           dv["col"], dv["cycle"], f(dv["deg"], 2), dv["deg_col"], f(dv["ms"], 3),
+           dv["ms_col"]),
         "* Steady state of the nominal point: %d cycle evaluations cold, %d warm (from the state "
         "at %s), %d by plain relaxation." % (sd["cold"], sd["warm"], sd["from"], sd["plain"]),
         "* The single cylinder, fired, as shipped: %d cycles per second (%s ms a cycle)."
         % (best["single_cps"], f(best["single"]["ms"], 2)),
         "* A sweep of four like variants: %s s on 1 thread, %s s on 2: %s×; two independent "
-        "1-thread runs at once get %s× on this machine (its two cores' own ceiling for any "
-        "code: %s %% of it reached)."
-        % (f(sw[0]), f(sw[1]), f(sw[2]), f(sw[3]), f(100 * sw[2] / sw[3], 0)),
+        "1-thread runs of the same sweep at once get %s× on this machine (what its two cores "
+        "give two processes)."
+        % (f(sw[0]), f(sw[1]), f(sw[2]), f(sw[3])),
         "* Peak resident memory: %s MB at 100 cycles, %s MB at 1000 cycles."
         % (f(R["rss"][100] / 1024, 1), f(R["rss"][1000] / 1024, 1)),
         "* The single cylinder per cycle (`cases/single_cylinder_*.ini`, fixed / adaptive "
@@ -1106,6 +1133,8 @@ def figures(R, eng, cyl, summ):
     t_def = float(st["nominal_acc"]["row"]["brake_torque_Nm"])
     t_fix = float(st["nominal_tight"]["row"]["brake_torque_Nm"])
     F["steady_stop_torque"] = "%.2g" % (100 * abs(t_def - t_fix) / abs(t_fix))
+    F["steady_tol_default"] = tol_text(registry()["steady"]["tol"])
+    F["ref_steady_tol"] = tol_text(best["dev"]["ref_tol"])
     gx, fire = sa["held"][0], sa["held"][1]
     top = sa["kinds"][0]
     F["steps_held_gx"] = f(gx, 0)

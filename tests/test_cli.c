@@ -460,7 +460,8 @@ static void test_bench_baseline(void **state)
 
 /* --reference: the reference's steady state is converged below the tolerance it states (a
  * reference stopped at the default steady.tol would carry its own search's offset into the
- * deviation), and the single fired cylinder's default run keeps within 0.1 % of it */
+ * deviation), and the single fired cylinder's default run keeps within 0.1 % of it.  The single
+ * cylinder has no turbocharger: the reference's shaft tolerance is not exercised here. */
 static void test_bench_reference(void **state)
 {
     (void)state;
@@ -479,7 +480,7 @@ static void test_bench_reference(void **state)
                      3);
     assert_abs(tol, 1e-6, 1e-12);
     assert_true(evals > 0);
-    assert_true(resid < tol);
+    assert_true(resid <= tol); /* the search stops below tol; printed to 3 digits */
     const char *q = strstr(p, "): largest ");
     assert_non_null(q);
     assert_int_equal(sscanf(q, "): largest %lf %%", &dev), 1);

@@ -31,14 +31,16 @@ td_status bench_time(const model *m, const char *const *sets, size_t n, int cycl
                      bench_stats *out, record_cycle **rows, int *nrows, td_error *err);
 
 /* The reference run: RK4 on fixed 1/16 deg steps, its steady state searched to
- * BENCH_REF_STEADY_TOL (turbocharger power balance BENCH_REF_SHAFT_TOL) from the case's own start,
- * so that the deviation measures the case's run against a converged periodic state rather than
- * against another search's stopping point (at the default steady.tol 2e-4 that point lies up to
- * 7e-4 from the fixed point in the nominal step's brake torque).  Its per-cycle records go to
- * rows as for bench_time. */
+ * BENCH_REF_STEADY_TOL (turbocharger power balance BENCH_REF_SHAFT_TOL, at most
+ * BENCH_REF_MAX_CYCLES evaluations) from the case's own start, so that the deviation measures the
+ * case's run against a converged periodic state rather than against another search's stopping
+ * point (at the default steady.tol that point lies about as far from the fixed point as the
+ * integration error: README, Speed).  Its per-cycle records go to rows as for bench_time; an error
+ * says it was the reference's. */
 #define BENCH_REF_STEP_DEG 0.0625
 #define BENCH_REF_STEADY_TOL 1e-6
 #define BENCH_REF_SHAFT_TOL 1e-5
+#define BENCH_REF_MAX_CYCLES 1000
 td_status bench_reference(const model *m, int cycles, bench_stats *out, record_cycle **rows,
                           int *nrows, td_error *err);
 

@@ -32,6 +32,8 @@
 
 #define EXIT_USAGE 2
 #define MAX_SETS 256
+#define STR_(x) #x
+#define XSTR(x) STR_(x) /* a macro's value as a string literal (help texts) */
 
 static const char *const usage_main =
     "tdsim — crank-angle-resolved turbocharged diesel engine simulator\n"
@@ -133,9 +135,9 @@ static const char *const usage_bench =
     "\n"
     "  --cycles N     simulate N transient cycles (default: run.cycles of the case)\n"
     "  --set S.K=V    override a parameter after the files are read (repeatable)\n"
-    "  --reference    also run a 1/16 deg RK4 reference, its steady state converged to 1e-6\n"
-    "                 (so that its own search adds no offset), and print the largest deviation\n"
-    "                 of the per-cycle outputs from it\n"
+    "  --reference    also run a 1/16 deg RK4 reference, its steady state converged to " XSTR(BENCH_REF_STEADY_TOL) "\n"
+    "                 (so that its own search adds next to no offset), and print the largest\n"
+    "                 deviation of the per-cycle outputs from it\n"
     "  --baseline L   also run with the overrides L (';'-separated, e.g. another solver) in the\n"
     "                 same process, in 3 pairs taken in turn with the case's own run, and print\n"
     "                 the median of the pairs' speed ratios (a machine whose speed drifts moves\n"
@@ -955,7 +957,7 @@ static int cmd_bench(const cli_args *a, const volatile int *intr, FILE *out, FIL
             char sst[160] = "";
             if (rb.steady_evals > 0)
                 snprintf(sst, sizeof sst,
-                         "; its steady state to tol %.3g: %d cycle evaluations, residual %.2g",
+                         "; its steady state to tol %.3g: %d cycle evaluations, residual %.3g",
                          BENCH_REF_STEADY_TOL, rb.steady_evals, rb.steady_residual);
             fprintf(out, "deviation from the 1/16 deg RK4 reference (%.1f s%s): largest %.3f %% "
                          "(%s, cycle %d); events %.3f deg (%s), %.3f ms (%s)\n",

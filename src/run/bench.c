@@ -31,15 +31,20 @@ td_status bench_time(const model *m, const char *const *sets, size_t n, int cycl
 td_status bench_reference(const model *m, int cycles, bench_stats *out, record_cycle **rows,
                           int *nrows, td_error *err)
 {
-    char step_c[64], step_o[64], tol[64], shaft[64];
+    char step_c[64], step_o[64], tol[64], shaft[64], maxc[64];
     snprintf(step_c, sizeof step_c, "solver.step_closed_deg=%.17g", BENCH_REF_STEP_DEG);
     snprintf(step_o, sizeof step_o, "solver.step_open_deg=%.17g", BENCH_REF_STEP_DEG);
     snprintf(tol, sizeof tol, "steady.tol=%.17g", BENCH_REF_STEADY_TOL);
     snprintf(shaft, sizeof shaft, "steady.shaft_power_tol=%.17g", BENCH_REF_SHAFT_TOL);
+    snprintf(maxc, sizeof maxc, "steady.max_cycles=%d", BENCH_REF_MAX_CYCLES);
     const char *const sets[] = {"solver.scheme=fixed", "solver.method=rk4", step_c, step_o, tol,
-                                shaft};
-    return timed_run(m, sets, sizeof sets / sizeof sets[0], cycles, NULL, NULL, out, rows, nrows,
-                     err);
+                                shaft, maxc};
+    const td_status st = timed_run(m, sets, sizeof sets / sizeof sets[0], cycles, NULL, NULL, out,
+                                   rows, nrows, err);
+    if (st)
+        td_error_prefix(err, "the 1/16 deg RK4 reference (steady.tol %g, steady.shaft_power_tol "
+                             "%g): ", BENCH_REF_STEADY_TOL, BENCH_REF_SHAFT_TOL);
+    return st;
 }
 
 /* The attempt's kind: its state's name without the cylinder ("cyl3.T_mc" -> "T_mc"). */

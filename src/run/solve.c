@@ -62,8 +62,8 @@ static const param_desc steady_desc[] = {
     {.key = "tol", .type = PARAM_REAL, .unit = "1", .scale = 1, .def = 2e-4, .min = 1e-12, .max = 0.1,
      .offset = offsetof(steady_params, tol),
      .doc = "max |G(x) - x| / scale over the states at convergence (a few times the cycle map's "
-            "noise at the default tolerances: the nominal step then moves by < 0.05 % against "
-            "1e-5)"},
+            "noise at the default tolerances; the answer then lies about as far from the fixed "
+            "point as the integration error, README Speed; 1e-6 for a converged state)"},
     {.key = "max_cycles", .type = PARAM_INT, .unit = "1", .def = 300, .min = 1, .max = 100000,
      .offset = offsetof(steady_params, max_cycles), .doc = "cycle evaluations allowed"},
     {.key = "anderson_depth", .type = PARAM_INT, .unit = "1", .def = 5, .min = 0, .max = 50,
