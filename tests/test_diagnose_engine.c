@@ -25,6 +25,8 @@
  * injector fault and the pair of steps where one step cannot tell a boost leak from the
  * turbocharger's efficiency and two can, is make bench-diagnose's (scripts/bench_diagnose.py;
  * data/testbed/hidden/README.md has the results).  The three sets here take 37-50 s each.
+ *  - A pair the data cannot tell apart on points whose rows set their own operating point: the
+ *    verdict says that no probe moves them (test_probes_move_nothing, about 40 s).
  */
 #include "tdtest.h"
 #include "tdcli.h"
@@ -154,6 +156,38 @@ static void test_engine_sets(void **state)
     assert_int_equal(first, hidden);
 }
 
+/* Two candidates the full-load points cannot tell apart, and the probes that could: on steady
+ * points the turbocharger's mechanical efficiency (turbo.eta_m0) and its turbine's
+ * (turbine.eff_scale) both set its overall efficiency, so with the set whose hidden effect is a
+ * turbocharger efficiency (its MANIFEST.csv line) they come out significant and not
+ * distinguishable.  Every row of these points sets its own speed and rack (the injection in pump
+ * mode), so no probe of the case (a motored run, the case at 0.75 and 1.25 x its speed) moves
+ * them: the verdict must say so, and name no probe as separating the two (summed over the
+ * unmoved rows, a probe would only count the fitted values, data already in hand).  The
+ * candidates are cut to the constants and the first three fitted (about 40 s on 2 cores). */
+static void test_probes_move_nothing(void **state)
+{
+    (void)state;
+    static cli_res r;
+    set s;
+    assert_true(manifest_line("turbo_efficiency6", &s));
+    assert_string_equal(s.kind, "points");
+    char cas[256], out[256];
+    snprintf(cas, sizeof cas, "data/testbed/hidden/%.96s/case.ini", s.name);
+    snprintf(out, sizeof out, "%s/%.96s", tmp, s.name);
+    RUN(&r, "diagnose", cas, "--candidates", "params", "--top", "3", "-j", "2", "--no-plots",
+        "--quiet", "--out", out);
+    assert_int_equal(r.rc, 0);
+    const char *v = strstr(r.out, "verdict: ");
+    assert_non_null(v);
+    print_message("%s", v);
+    assert_contains(v, "not distinguishable with this data");
+    assert_contains(v, "turbo.eta_m0");
+    assert_contains(v, "turbine.eff_scale");
+    assert_contains(v, "to separate them: no probe moves these measurements");
+    assert_null(strstr(v, " separates "));
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -174,6 +208,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_manifest),
         cmocka_unit_test(test_engine_sets),
+        cmocka_unit_test(test_probes_move_nothing),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -24,6 +24,11 @@
 #define SCREEN_STEP 0.01        /* forward-difference step, fraction of a parameter's range */
 #define SECANT_STEP 0.2         /* a one-sided parameter's secant, fraction of its range */
 #define PROBE_SIGMA 3.0         /* a probe separates two candidates when they differ by this */
+/* A probe moves a measurement when some value of it changes by this many sigma from the fitted
+ * candidate's own run (less is the runs' path noise of a warm start, or nothing at all: an
+ * override the measurement's rows set again, e.g. a points file's own speeds, or
+ * injection.mass_mg with the injection in pump mode) */
+#define PROBE_MOVED_SIGMA 0.1
 
 static double now_s(void)
 {
@@ -938,9 +943,25 @@ static td_status fresh_fitted(const evaluator *ev, const diag_candidate *d, int 
     return fresh_chi2(ev, sl, na, jobs, chi2, keep, err);
 }
 
-/* Returns the largest separation found (sigma units; 0: none). */
+/* Whether the probe's run ra moves entry ent of the measurements from a0, the same candidate
+ * without the probe (PROBE_MOVED_SIGMA).  The probes are overrides of the case, so what moves
+ * one candidate's run moves the other's. */
+static int entry_moved(const cmp_result *ra, const cmp_result *a0, const cmp_entry *ent)
+{
+    for (size_t i = ent->first; i < ent->first + ent->count && i < ra->nres; i++)
+        if (ra->res[i].sigma > 0 &&
+            fabs(ra->res[i].value - a0->res[i].value) > PROBE_MOVED_SIGMA * ra->res[i].sigma)
+            return 1;
+    return 0;
+}
+
+/* Returns the largest separation found (sigma units; 0: none).  A probe counts only over the
+ * entries it moves: where it moves nothing, the two candidates' values are their fitted ones,
+ * data already in hand, and no new measurement.  tried receives the probes that moved (or
+ * counted) something, "; "-separated ("" none). */
 static double probes(const evaluator *ev0, const calfit_case *cc, const diag_options *o,
-                     const diag_candidate *A, const diag_candidate *B, char *out, size_t outn)
+                     const diag_candidate *A, const diag_candidate *B, char *out, size_t outn,
+                     char *tried, size_t triedn)
 {
     evaluator ev = *ev0;
     ev.nbase = 0; /* the fitted candidates carry their base values */
@@ -968,6 +989,25 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
     snprintf(what[np++], 128, "the case at %.0f rpm", 1.25 * rpm);
     char sa[CALIB_MAX_PARAMS + 2][SET_MAX], sb[CALIB_MAX_PARAMS + 2][SET_MAX];
     double bestsep = 0;
+    size_t tl = 0;
+    tried[0] = '\0';
+    /* A at its fitted point without a probe: what a probe must move */
+    cmp_result a0;
+    memset(&a0, 0, sizeof a0);
+    {
+        const char *l0[CALIB_MAX_PARAMS + 3];
+        const size_t n0 = fitted_sets(A, sa, CALIB_MAX_PARAMS + 2);
+        for (size_t i = 0; i < n0; i++)
+            l0[i] = sa[i];
+        double *tmp = malloc(ev.m * sizeof *tmp);
+        td_error e;
+        const int ok = tmp && evaluate(&ev, l0, n0, o->jobs, tmp, NULL, &a0, &e) == TD_OK;
+        free(tmp);
+        if (!ok) {
+            cmp_result_free(&a0);
+            return bestsep;
+        }
+    }
     for (int k = 0; k < np && !(k > 0 && !probe[0][0] && bestsep >= PROBE_SIGMA); k++) {
         const int own = !probe[k][0]; /* the weight-0 measurements at the case's point */
         cmp_result ra, rb;
@@ -990,17 +1030,22 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
         int ok = evaluate(&ev, la, npa, o->jobs, tmp, NULL, &ra, &e) == TD_OK;
         ok = ok && evaluate(&ev, lb, npb, o->jobs, tmp, NULL, &rb, &e) == TD_OK;
         free(tmp);
-        if (ok && ra.nres == rb.nres && ra.nent == rb.nent) {
+        if (ok && ra.nres == rb.nres && ra.nent == rb.nent && ra.nres == a0.nres &&
+            ra.nent == a0.nent) {
             /* the residuals' difference (the model's, and a measurement-side candidate's change
              * of the processed measurement) over every value the probe gives: the chi^2 the
              * probe's data would put between the two, its root in sigma units; and the entry
              * where most of it is */
             double tot = 0, most = -1;
             const cmp_entry *where = NULL;
+            int moved = 0;
             for (size_t en = 0; en < ra.nent; en++) {
                 const cmp_entry *ent = &ra.ent[en];
                 if (ent->whole || (own && cc->mc.meas[ent->meas].weight > 0))
                     continue;
+                if (!own && !entry_moved(&ra, &a0, ent))
+                    continue; /* A's fitted values again (and B's): nothing new */
+                moved = 1;
                 double s = 0;
                 for (size_t i = ent->first; i < ent->first + ent->count && i < ra.nres; i++)
                     if (ra.res[i].sigma > 0) {
@@ -1014,6 +1059,11 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
                 }
             }
             tot = sqrt(tot);
+            if (moved && tl + 1 < triedn) {
+                const int w = snprintf(tried + tl, triedn - tl, "%s%s", tl ? "; " : "", what[k]);
+                if (w > 0)
+                    tl = tl + (size_t)w < triedn ? tl + (size_t)w : triedn - 1;
+            }
             if (where && tot > bestsep) {
                 bestsep = tot;
                 snprintf(out, outn, "%s separates %s from %s by %.1f sigma (the root of the sum "
@@ -1025,6 +1075,7 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
         cmp_result_free(&ra);
         cmp_result_free(&rb);
     }
+    cmp_result_free(&a0);
     return bestsep;
 }
 
@@ -1440,12 +1491,21 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
             snprintf(r->verdict, sizeof r->verdict, "%s and %s are both significant (%s) and not "
                      "distinguishable with this data: their Delta AIC differ by %.2f (< 2)",
                      a->name, b->name, corr, fabs(a->delta_aic - b->delta_aic));
-            if (probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate) < PROBE_SIGMA)
-                snprintf(r->separate, sizeof r->separate, "none of the probes tried (the "
-                         "case's measurements of weight 0, a motored run at the case's point, "
-                         "the case at 0.75 and 1.25 x its speed) separates %s from %s by %g "
-                         "sigma or more: to these measurements they are the same", a->name,
-                         b->name, PROBE_SIGMA);
+            char tried[512];
+            if (probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate, tried,
+                       sizeof tried) < PROBE_SIGMA) {
+                if (tried[0])
+                    snprintf(r->separate, sizeof r->separate, "none of the probes that move "
+                             "these measurements (%s) separates %s from %s by %g sigma or "
+                             "more: to them they are the same", tried, a->name, b->name,
+                             PROBE_SIGMA);
+                else
+                    snprintf(r->separate, sizeof r->separate, "no probe moves these "
+                             "measurements (a motored run at the case's point and the case at "
+                             "0.75 and 1.25 x its speed leave every row as it is, each row "
+                             "setting its own operating point): a measurement of another kind "
+                             "would have to tell %s from %s", a->name, b->name);
+            }
         } else if (sa) {
             int w = snprintf(r->verdict, sizeof r->verdict, "%s: significant (p = %.3g, %s), "
                              "chi2/dof %.4g -> %.4g, explains %.0f %% of the excess over the "
