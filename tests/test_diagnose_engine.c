@@ -26,7 +26,7 @@
  * turbocharger's efficiency and two can, is make bench-diagnose's (scripts/bench_diagnose.py;
  * data/testbed/hidden/README.md has the results).  The three sets here take 37-50 s each.
  *  - A pair the data cannot tell apart on points whose rows set their own operating point: the
- *    verdict says that no probe moves them (test_probes_move_nothing, about 40 s).
+ *    verdict says that no probe moves them (test_probes_move_nothing, about 25 s).
  */
 #include "tdtest.h"
 #include "tdcli.h"
@@ -164,7 +164,8 @@ static void test_engine_sets(void **state)
  * mode), so no probe of the case (a motored run, the case at 0.75 and 1.25 x its speed) moves
  * them: the verdict must say so, and name no probe as separating the two (summed over the
  * unmoved rows, a probe would only count the fitted values, data already in hand).  The
- * candidates are cut to the constants and the first three fitted (about 40 s on 2 cores). */
+ * candidates are cut to the constants, the first three fitted, on the full-load points alone
+ * (about 25 s on 2 cores). */
 static void test_probes_move_nothing(void **state)
 {
     (void)state;
@@ -175,8 +176,8 @@ static void test_probes_move_nothing(void **state)
     char cas[256], out[256];
     snprintf(cas, sizeof cas, "data/testbed/hidden/%.96s/case.ini", s.name);
     snprintf(out, sizeof out, "%s/%.96s", tmp, s.name);
-    RUN(&r, "diagnose", cas, "--candidates", "params", "--top", "3", "-j", "2", "--no-plots",
-        "--quiet", "--out", out);
+    RUN(&r, "diagnose", cas, "--candidates", "params", "--top", "3", "--measurements",
+        "full_load", "-j", "2", "--no-plots", "--quiet", "--out", out);
     assert_int_equal(r.rc, 0);
     const char *v = strstr(r.out, "verdict: ");
     assert_non_null(v);

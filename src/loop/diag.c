@@ -991,9 +991,11 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
     double bestsep = 0;
     size_t tl = 0;
     tried[0] = '\0';
-    /* A at its fitted point without a probe: what a probe must move */
+    /* A at its fitted point without a probe: what a probe must move (if that run fails, every
+     * value counts, as if each probe moved it) */
     cmp_result a0;
     memset(&a0, 0, sizeof a0);
+    int have_a0 = 0;
     {
         const char *l0[CALIB_MAX_PARAMS + 3];
         const size_t n0 = fitted_sets(A, sa, CALIB_MAX_PARAMS + 2);
@@ -1001,12 +1003,8 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
             l0[i] = sa[i];
         double *tmp = malloc(ev.m * sizeof *tmp);
         td_error e;
-        const int ok = tmp && evaluate(&ev, l0, n0, o->jobs, tmp, NULL, &a0, &e) == TD_OK;
+        have_a0 = tmp && evaluate(&ev, l0, n0, o->jobs, tmp, NULL, &a0, &e) == TD_OK;
         free(tmp);
-        if (!ok) {
-            cmp_result_free(&a0);
-            return bestsep;
-        }
     }
     for (int k = 0; k < np && !(k > 0 && !probe[0][0] && bestsep >= PROBE_SIGMA); k++) {
         const int own = !probe[k][0]; /* the weight-0 measurements at the case's point */
@@ -1030,8 +1028,8 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
         int ok = evaluate(&ev, la, npa, o->jobs, tmp, NULL, &ra, &e) == TD_OK;
         ok = ok && evaluate(&ev, lb, npb, o->jobs, tmp, NULL, &rb, &e) == TD_OK;
         free(tmp);
-        if (ok && ra.nres == rb.nres && ra.nent == rb.nent && ra.nres == a0.nres &&
-            ra.nent == a0.nent) {
+        const int cmp0 = have_a0 && ra.nres == a0.nres && ra.nent == a0.nent;
+        if (ok && ra.nres == rb.nres && ra.nent == rb.nent) {
             /* the residuals' difference (the model's, and a measurement-side candidate's change
              * of the processed measurement) over every value the probe gives: the chi^2 the
              * probe's data would put between the two, its root in sigma units; and the entry
@@ -1043,7 +1041,7 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
                 const cmp_entry *ent = &ra.ent[en];
                 if (ent->whole || (own && cc->mc.meas[ent->meas].weight > 0))
                     continue;
-                if (!own && !entry_moved(&ra, &a0, ent))
+                if (!own && cmp0 && !entry_moved(&ra, &a0, ent))
                     continue; /* A's fitted values again (and B's): nothing new */
                 moved = 1;
                 double s = 0;
