@@ -161,9 +161,10 @@ static void test_engine_sets(void **state)
  * (turbine.eff_scale) both set its overall efficiency, so with the set whose hidden effect is a
  * turbocharger efficiency (its MANIFEST.csv line) they come out significant and not
  * distinguishable.  Every row of these points sets its own speed and rack (the injection in pump
- * mode), so no probe of the case (a motored run, the case at 0.75 and 1.25 x its speed) moves
- * them: the verdict must say so, and name no probe as separating the two (summed over the
- * unmoved rows, a probe would only count the fitted values, data already in hand).  The
+ * mode), so no probe of the case moves them: the motored run changes nothing, and the case at
+ * 0.75 and 1.25 x its speed cannot run a row that asks for its own.  The verdict must say so,
+ * name the probes tried, and name none as separating the two (summed over the unmoved rows, a
+ * probe would only count the fitted values, data already in hand).  The
  * candidates are cut to the constants, the first three fitted, on the full-load points alone
  * (about 25 s on 2 cores). */
 static void test_probes_move_nothing(void **state)
@@ -185,7 +186,9 @@ static void test_probes_move_nothing(void **state)
     assert_contains(v, "not distinguishable with this data");
     assert_contains(v, "turbo.eta_m0");
     assert_contains(v, "turbine.eff_scale");
-    assert_contains(v, "to separate them: no probe moves these measurements");
+    assert_contains(v, "to separate them: no probe moves these measurements (tried: a motored "
+                       "run at the case's point");
+    assert_contains(v, "rpm (cannot be run with these measurements)");
     assert_null(strstr(v, " separates "));
 }
 

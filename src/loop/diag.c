@@ -958,10 +958,11 @@ static int entry_moved(const cmp_result *ra, const cmp_result *a0, const cmp_ent
 /* Returns the largest separation found (sigma units; 0: none).  A probe counts only over the
  * entries it moves: where it moves nothing, the two candidates' values are their fitted ones,
  * data already in hand, and no new measurement.  tried receives the probes that moved (or
- * counted) something, "; "-separated ("" none). */
+ * counted) something, run every probe tried (and whether it could be run at all), both
+ * "; "-separated ("" none). */
 static double probes(const evaluator *ev0, const calfit_case *cc, const diag_options *o,
                      const diag_candidate *A, const diag_candidate *B, char *out, size_t outn,
-                     char *tried, size_t triedn)
+                     char *tried, size_t triedn, char *run, size_t runn)
 {
     evaluator ev = *ev0;
     ev.nbase = 0; /* the fitted candidates carry their base values */
@@ -989,8 +990,8 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
     snprintf(what[np++], 128, "the case at %.0f rpm", 1.25 * rpm);
     char sa[CALIB_MAX_PARAMS + 2][SET_MAX], sb[CALIB_MAX_PARAMS + 2][SET_MAX];
     double bestsep = 0;
-    size_t tl = 0;
-    tried[0] = '\0';
+    size_t tl = 0, rl = 0;
+    tried[0] = run[0] = '\0';
     /* A at its fitted point without a probe: what a probe must move (if that run fails, every
      * value counts, as if each probe moved it) */
     cmp_result a0;
@@ -1029,6 +1030,12 @@ static double probes(const evaluator *ev0, const calfit_case *cc, const diag_opt
         ok = ok && evaluate(&ev, lb, npb, o->jobs, tmp, NULL, &rb, &e) == TD_OK;
         free(tmp);
         const int cmp0 = have_a0 && ra.nres == a0.nres && ra.nent == a0.nent;
+        if (rl + 1 < runn) { /* a points row the probe overrides may not run at all */
+            const int w = snprintf(run + rl, runn - rl, "%s%s%s", rl ? "; " : "", what[k],
+                                   ok ? "" : " (cannot be run with these measurements)");
+            if (w > 0)
+                rl = rl + (size_t)w < runn ? rl + (size_t)w : runn - 1;
+        }
         if (ok && ra.nres == rb.nres && ra.nent == rb.nent) {
             /* the residuals' difference (the model's, and a measurement-side candidate's change
              * of the processed measurement) over every value the probe gives: the chi^2 the
@@ -1489,9 +1496,9 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
             snprintf(r->verdict, sizeof r->verdict, "%s and %s are both significant (%s) and not "
                      "distinguishable with this data: their Delta AIC differ by %.2f (< 2)",
                      a->name, b->name, corr, fabs(a->delta_aic - b->delta_aic));
-            char tried[512];
-            if (probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate, tried,
-                       sizeof tried) < PROBE_SIGMA) {
+            char tried[512], run[512];
+            if (probes(&ev, cc, &o, a, b, r->separate, sizeof r->separate, tried, sizeof tried,
+                       run, sizeof run) < PROBE_SIGMA) {
                 if (tried[0])
                     snprintf(r->separate, sizeof r->separate, "none of the probes that move "
                              "these measurements (%s) separates %s from %s by %g sigma or "
@@ -1499,10 +1506,9 @@ td_status diag_run(const calfit_case *cc, const struct cfg *origins, const model
                              PROBE_SIGMA);
                 else
                     snprintf(r->separate, sizeof r->separate, "no probe moves these "
-                             "measurements (a motored run at the case's point and the case at "
-                             "0.75 and 1.25 x its speed leave every row as it is, each row "
-                             "setting its own operating point): a measurement of another kind "
-                             "would have to tell %s from %s", a->name, b->name);
+                             "measurements (tried: %s; the rows set their own operating point): "
+                             "a measurement of another kind would have to tell %s from %s",
+                             run[0] ? run : "none", a->name, b->name);
             }
         } else if (sa) {
             int w = snprintf(r->verdict, sizeof r->verdict, "%s: significant (p = %.3g, %s), "
